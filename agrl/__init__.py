@@ -1,0 +1,7 @@
+"""agrl: Autonomous Goal Representation Learning on TorchRL.
+
+The pipeline (explore -> discover -> learn -> evaluate -> report) lives here; the reusable
+TorchRL parts live in :mod:`agrl.modules` and the robots in :mod:`agrl.envs`.
+"""
+
+__version__ = "0.1.0"

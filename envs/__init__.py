@@ -1,0 +1,1 @@
+"""The robots of agrl as batched TorchRL environments (importable as ``agrl.envs``)."""

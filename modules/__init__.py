@@ -1,0 +1,1 @@
+"""Reusable TorchRL / TensorDict parts of agrl (importable alone as ``agrl.modules``)."""
