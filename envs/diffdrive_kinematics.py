@@ -1,0 +1,98 @@
+"""Batched fastsim-like kinematics of a differential-drive disk robot, as bare tensor ops.
+
+This is the physics of :class:`~agrl.envs.DiffDriveEnv`, kept free of TorchRL and
+TensorDict so that the env and the throughput benchmark's bare-torch limit run the very same
+arithmetic.
+
+Per move (Euler, wheel radius 1, wheel commands ``v_l, v_r`` in units per move):
+``theta += (v_r - v_l) / (2 * wheel_separation)``, then
+``x += 0.5 (v_l + v_r) cos(theta)``, ``y += 0.5 (v_l + v_r) sin(theta)``.
+A move whose end point lies in a blocked cell of the clearance grid is undone (the whole pose
+is kept), as in the paper-era fastsim. One env step repeats the same command ``substeps`` times.
+
+Example:
+    >>> import torch
+    >>> from agrl.envs.maps import OccupancyMap
+    >>> from agrl.envs.diffdrive_kinematics import DiffDriveKinematics
+    >>> grid = OccupancyMap.from_spec("dots", robot_radius=10.0)
+    >>> kinematics = DiffDriveKinematics(torch.from_numpy(grid.blocked.copy()))
+    >>> pose = torch.tensor([[500.0, 500.0, 0.0]])
+    >>> kinematics.step(pose, torch.tensor([[1.0, 1.0]]))
+    tensor([[505.,   500.,     0.]])
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+
+
+class DiffDriveKinematics:
+    """Steps N robot poses ``[N, 3] = (x, y, theta)`` at once.
+
+    Args:
+        blocked: ``[H, W]`` bool clearance grid (True = a centre in this unit cell collides).
+            Every cell within one move of the grid's border must be blocked, so end points
+            always index inside the grid (:func:`agrl.envs.maps.blocked_cells` ensures it).
+        wheel_separation: distance between the wheels.
+        max_wheel_speed: wheel travel per move for a command of 1.
+        substeps: moves per env step.
+    """
+
+    def __init__(
+        self,
+        blocked: torch.Tensor,
+        wheel_separation: float = 20.0,
+        max_wheel_speed: float = 1.0,
+        substeps: int = 5,
+    ) -> None:
+        if blocked.dtype != torch.bool or blocked.ndim != 2:
+            raise ValueError(
+                f"blocked must be a 2-D bool grid, got {blocked.dtype} {blocked.shape}"
+            )
+        if substeps < 1:
+            raise ValueError(f"substeps must be >= 1, got {substeps}")
+        if not 0 < max_wheel_speed <= 5:
+            # Larger moves could jump over thin obstacles and leave the padded grid.
+            raise ValueError(f"max_wheel_speed must be in (0, 5], got {max_wheel_speed}")
+        if wheel_separation <= 0:
+            raise ValueError(f"wheel_separation must be positive, got {wheel_separation}")
+        self.width = blocked.shape[1]
+        self.free_flat = (~blocked).flatten().contiguous()
+        self.speed = float(max_wheel_speed)
+        self.turn_scale = float(max_wheel_speed) / (2.0 * wheel_separation)
+        self.substeps = int(substeps)
+
+    def to(self, device: torch.device | str) -> DiffDriveKinematics:
+        """Moves the grid to ``device`` (in place) and returns self."""
+        self.free_flat = self.free_flat.to(device)
+        return self
+
+    def step(self, pose: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        """One env step: ``substeps`` moves with wheel commands ``action`` in ``[-1, 1]``.
+
+        Args:
+            pose: ``[N, 3]`` float poses, all collision-free.
+            action: ``[N, 2]`` (left, right) wheel commands; clipped to ``[-1, 1]``.
+
+        Returns:
+            The new ``[N, 3]`` poses (a transposed view of a ``[3, N]`` tensor), heading
+            wrapped to ``[-pi, pi)``.
+        """
+        left, right = action.clamp(-1.0, 1.0).unbind(-1)
+        forward = (left + right) * (0.5 * self.speed)
+        turn = (right - left) * self.turn_scale
+        x, y, theta = pose.unbind(-1)
+        for _ in range(self.substeps):
+            new_theta = theta + turn
+            new_x = torch.addcmul(x, forward, new_theta.cos())
+            new_y = torch.addcmul(y, forward, new_theta.sin())
+            free = self.free_flat[new_y.long() * self.width + new_x.long()]
+            x = torch.where(free, new_x, x)
+            y = torch.where(free, new_y, y)
+            theta = torch.where(free, new_theta, theta)
+        theta = torch.remainder(theta + math.pi, 2 * math.pi) - math.pi
+        # Stacked along dim 0 and viewed as [N, 3]: the column-major layout keeps each
+        # coordinate contiguous, which makes this stack and the next step's unbind cheap.
+        return torch.stack((x, y, theta)).T

@@ -1,0 +1,87 @@
+"""Figures over any agrl env's goal space (the map, or the arm's capsule), written atomically.
+
+Every agrl env draws its own background (``env.plot_background(ax)``) and projects goal
+features to 2-D (``env.goal_plot_xy(goals)``), so these helpers serve both robots.
+
+Example:
+    >>> from agrl.envs import DiffDriveEnv
+    >>> from agrl.envs.plotting import save_trajectories_png
+    >>> env = DiffDriveEnv(num_envs=4)
+    >>> rollout = env.rollout(50, break_when_any_done=False)
+    >>> save_trajectories_png("/tmp/trajectories.png", env, rollout["next", "achieved_goal"])
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import torch  # noqa: E402
+
+
+def save_figure(fig: Any, path: str | Path, dpi: int = 120) -> Path:
+    """Saves a matplotlib figure as PNG atomically (temp file + rename) and closes it."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".png")
+    os.close(handle)
+    try:
+        fig.savefig(tmp, dpi=dpi, bbox_inches="tight")
+        os.replace(tmp, path)
+    finally:
+        plt.close(fig)
+        if os.path.exists(tmp):
+            os.remove(tmp)
+    return path
+
+
+def save_trajectories_png(
+    path: str | Path,
+    env: Any,
+    trajectories: torch.Tensor,
+    goals: torch.Tensor | None = None,
+    title: str | None = None,
+) -> Path:
+    """Draws trajectories of goal features ``[B, T, goal_dim]`` (and goals ``[B, goal_dim]``).
+
+    Each trajectory starts with a dot and ends with a square; goals are crosses of the
+    same colour.
+    """
+    fig, ax = plt.subplots(figsize=(6, 6))
+    env.plot_background(ax)
+    paths = env.goal_plot_xy(trajectories.detach().cpu()).numpy()
+    colours = plt.cm.tab20(torch.linspace(0, 1, max(len(paths), 1)).numpy())
+    for colour, xy in zip(colours, paths):
+        ax.plot(xy[:, 0], xy[:, 1], color=colour, lw=1.2)
+        ax.plot(xy[0, 0], xy[0, 1], "o", color=colour, ms=4)
+        ax.plot(xy[-1, 0], xy[-1, 1], "s", color=colour, ms=4)
+    if goals is not None:
+        targets = env.goal_plot_xy(goals.detach().cpu()).numpy()
+        ax.scatter(targets[:, 0], targets[:, 1], c=colours[: len(targets)], marker="x", s=60)
+    if title:
+        ax.set_title(title)
+    return save_figure(fig, path)
+
+
+def save_points_png(
+    path: str | Path,
+    env: Any,
+    points: dict[str, torch.Tensor],
+    title: str | None = None,
+) -> Path:
+    """Scatters named sets of goal features over the env's goal space (one panel each)."""
+    fig, axes = plt.subplots(1, len(points), figsize=(6 * len(points), 6), squeeze=False)
+    for ax, (name, goals) in zip(axes[0], points.items()):
+        env.plot_background(ax)
+        xy = env.goal_plot_xy(goals.detach().cpu()).numpy()
+        ax.scatter(xy[:, 0], xy[:, 1], s=4, c="tab:green", alpha=0.7)
+        ax.set_title(f"{name} ({len(xy)} points)")
+    if title:
+        fig.suptitle(title)
+    return save_figure(fig, path)
