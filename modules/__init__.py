@@ -1,1 +1,35 @@
 """Reusable TorchRL / TensorDict parts of agrl (importable alone as ``agrl.modules``)."""
+
+from agrl.modules.cell_archive import CellArchive as CellArchive
+from agrl.modules.cell_rules import CellRule as CellRule
+from agrl.modules.cell_rules import DistanceCellRule as DistanceCellRule
+from agrl.modules.cell_rules import GridCellRule as GridCellRule
+from agrl.modules.cell_rules import make_cell_rule as make_cell_rule
+from agrl.modules.cell_selection import CellSelector as CellSelector
+from agrl.modules.cell_selection import CountBasedSelector as CountBasedSelector
+from agrl.modules.cell_selection import StartOnlySelector as StartOnlySelector
+from agrl.modules.cell_selection import UniformSelector as UniformSelector
+from agrl.modules.cell_selection import make_selector as make_selector
+from agrl.modules.coverage import Coverage as Coverage
+from agrl.modules.coverage import measure_coverage as measure_coverage
+from agrl.modules.go_explore import GoExploreCollector as GoExploreCollector
+from agrl.modules.goal_metrics import GoalModelMetrics as GoalModelMetrics
+from agrl.modules.goal_metrics import GoalSpaceGeometry as GoalSpaceGeometry
+from agrl.modules.goal_metrics import goal_model_metrics as goal_model_metrics
+from agrl.modules.goal_metrics import kl_to_prior as kl_to_prior
+from agrl.modules.goal_metrics import reconstruction_error as reconstruction_error
+from agrl.modules.goal_model import GoalModel as GoalModel
+from agrl.modules.goal_model_io import load_goal_model as load_goal_model
+from agrl.modules.goal_model_io import save_goal_model as save_goal_model
+from agrl.modules.goal_model_loss import GoalModelLoss as GoalModelLoss
+from agrl.modules.goal_model_registry import GOAL_MODEL_KINDS as GOAL_MODEL_KINDS
+from agrl.modules.goal_model_registry import build_goal_model as build_goal_model
+from agrl.modules.goal_model_training import EpochMetrics as EpochMetrics
+from agrl.modules.goal_model_training import fit_goal_model as fit_goal_model
+from agrl.modules.identity_goal_model import IdentityGoalModel as IdentityGoalModel
+from agrl.modules.normalizer import Standardizer as Standardizer
+from agrl.modules.uniform_sampler import UniformStateSampler as UniformStateSampler
+from agrl.modules.vae import GaussianVAE as GaussianVAE
+from agrl.modules.vae import VAELoss as VAELoss
+from agrl.modules.vqvae import VQVAE as VQVAE
+from agrl.modules.vqvae import VQVAELoss as VQVAELoss
