@@ -284,6 +284,14 @@ class DiffDriveEnv(EnvBase):
         return index.to(self.device)
 
     @property
+    def coverage_cell_weights(self) -> torch.Tensor:
+        """Share of the reachable free space in each coverage bin ``[num_coverage_cells]``."""
+        bins = WORLD_SIZE // COVERAGE_BIN
+        area = self.grid.reachable.reshape(bins, COVERAGE_BIN, bins, COVERAGE_BIN).sum((1, 3))
+        area = torch.from_numpy(area.ravel()).to(self.device)[self._coverage_index >= 0]
+        return area.float() / area.sum()
+
+    @property
     def num_coverage_cells(self) -> int:
         """Number of 10 x 10 bins that hold reachable space (the coverage denominator)."""
         return int((self._coverage_index >= 0).sum())

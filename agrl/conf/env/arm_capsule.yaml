@@ -1,0 +1,8 @@
+# The 7-DOF arm in the capsule (agrl.envs.BatchedArmEnv). Every key but `name` is a keyword
+# argument of BatchedArmEnv, with its default; num_threads 0 uses every core.
+name: arm
+max_steps: 200
+capsule_height: 0.32
+capsule_radius: 0.04
+orientation_tolerance: 0.25
+num_threads: 0
