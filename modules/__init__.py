@@ -7,6 +7,7 @@ from agrl.modules.cell_rules import GridCellRule as GridCellRule
 from agrl.modules.cell_rules import make_cell_rule as make_cell_rule
 from agrl.modules.cell_selection import CellSelector as CellSelector
 from agrl.modules.cell_selection import CountBasedSelector as CountBasedSelector
+from agrl.modules.cell_selection import FrontierSelector as FrontierSelector
 from agrl.modules.cell_selection import StartOnlySelector as StartOnlySelector
 from agrl.modules.cell_selection import UniformSelector as UniformSelector
 from agrl.modules.cell_selection import make_selector as make_selector
