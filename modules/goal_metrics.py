@@ -13,6 +13,7 @@ from typing import Protocol, runtime_checkable
 
 import torch
 
+from agrl.modules.coverage import cell_weights
 from agrl.modules.goal_model import GoalModel, check_goal_batch, check_positive_int
 from agrl.modules.vae import GaussianVAE
 
@@ -43,9 +44,10 @@ class GoalModelMetrics:
     Attributes:
         n_prior_samples: number of decoded prior samples the prior metrics use.
         feasibility: fraction of decoded prior samples (decoder means) that are valid goals.
-        coverage: fraction of the env's coverage bins holding a valid decoded sample.
-        archive_coverage: fraction of the env's coverage bins holding a data point.
-        archive_recall: fraction of the data's occupied bins that valid decoded samples
+        coverage: share of the env's valid space in coverage bins holding a valid decoded
+            sample (bins weighted by space, as :func:`~agrl.modules.measure_coverage`).
+        archive_coverage: the same share for the data's valid points.
+        archive_recall: share of the data's occupied space that valid decoded samples
             also occupy (how much of the explored space the goal generator reaches).
         reconstruction_error: mean Euclidean distance, in goal-feature units, between a
             data point and the decoder mean of its code.
@@ -137,14 +139,18 @@ def goal_model_metrics(
     valid = _env_answer(env.is_valid_goal(decoded), n_samples, torch.bool, "is_valid_goal")
     sample_bins = _occupied(env, decoded, num_cells)
     archive_bins = _occupied(env, goals, num_cells)
-    n_archive_bins = int(archive_bins.sum())
+    # Bins weighted by their share of the valid space, as in agrl.modules.measure_coverage.
+    weights = cell_weights(env).to(sample_bins.device)
+    archive_share = float(weights[archive_bins].sum())
     return GoalModelMetrics(
         n_prior_samples=n_samples,
         feasibility=float(valid.float().mean()),
-        coverage=float(sample_bins.float().mean()),
-        archive_coverage=n_archive_bins / num_cells,
+        coverage=float(weights[sample_bins].sum()),
+        archive_coverage=archive_share,
         archive_recall=(
-            float((sample_bins & archive_bins).sum()) / n_archive_bins if n_archive_bins else 0.0
+            float(weights[sample_bins & archive_bins].sum()) / archive_share
+            if archive_share
+            else 0.0
         ),
         reconstruction_error=reconstruction_error(model, goals),
         kl=kl_to_prior(model, goals),

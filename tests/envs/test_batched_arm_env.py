@@ -12,6 +12,7 @@ from torchrl.envs import SerialEnv, check_env_specs
 
 from agrl.envs import ArmEnv, BatchedArmEnv
 from agrl.envs.arm_model import Q0
+from agrl.factories import STAGE_KEYS
 
 CONFIG = Path(__file__).parents[2] / "agrl" / "conf" / "env" / "arm_capsule.yaml"
 START = torch.tensor(Q0, dtype=torch.float32)
@@ -40,8 +41,10 @@ def test_specs_and_config():
     assert td.batch_size == (3,) and td.device == env.device
     assert td["observation"].shape == (3, 7) and td["achieved_goal"].dtype == torch.float32
     assert set(env.state_spec.keys()) == {"qpos"} and env.state_spec["qpos"].shape == (3, 7)
-    # The Hydra config holds exactly the constructor's keyword options, with their defaults.
+    # Besides the stages' own keys, the Hydra config holds exactly the constructor's keyword
+    # options, with their defaults.
     cfg = yaml.safe_load(CONFIG.read_text())
+    cfg = {k: v for k, v in cfg.items() if k not in STAGE_KEYS or k == "name"}
     params = inspect.signature(BatchedArmEnv.__init__).parameters
     defaults = {k: p.default for k, p in params.items() if k not in ("self", "num_envs", "device")}
     assert cfg.pop("name") == "arm" and cfg == defaults

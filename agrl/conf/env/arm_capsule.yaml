@@ -6,3 +6,7 @@ capsule_height: 0.32
 capsule_radius: 0.04
 orientation_tolerance: 0.25
 num_threads: 0
+cell:                          # Go-Explore archive rule (goal features: the 7 joint angles, rad)
+  kind: distance
+  threshold: 0.1
+uniform_states: 2000           # AGRL-'s sample count

@@ -1,0 +1,90 @@
+"""The ``agrl`` command: ``agrl <stage> [hydra overrides]``.
+
+Stages: ``explore``, ``discover``, ``run`` (every stage in order). Each takes Hydra overrides
+of ``agrl/conf`` (``env=arm_capsule``, ``explore.env_steps=200000``, ``seed=3``,
+``run_dir=PATH``, ``-m`` for a multirun sweep); ``agrl <stage> --help`` lists the config.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import hydra
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig
+
+from agrl.artifacts import write_config
+from agrl.discover import run_discover
+from agrl.explore import run_explore
+
+Stage = Callable[[DictConfig, Path], Any]
+PIPELINE: dict[str, Stage] = {"explore": run_explore, "discover": run_discover}
+STAGES = (*PIPELINE, "run")
+USAGE = f"usage: agrl {{{'|'.join(STAGES)}}} [hydra overrides]   (agrl STAGE --help: the config)"
+CONFIG_ERROR = 2  # exit status of a bad command line or config, as argparse uses
+
+
+def _summary(name: str, result: Any) -> str:
+    if dataclasses.is_dataclass(result):
+        result = dataclasses.asdict(result)
+    items = ", ".join(
+        f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in result.items()
+    )
+    return f"[{name}] {items}"
+
+
+def _run(stage: str, cfg: DictConfig) -> None:
+    run_dir = Path(HydraConfig.get().runtime.output_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    write_config(run_dir, cfg)
+    names = list(PIPELINE) if stage == "run" else [stage]
+    lines = []
+    for name in names:
+        start = time.perf_counter()
+        result = PIPELINE[name](cfg, run_dir)
+        lines.append(_summary(name, result) + f" ({time.perf_counter() - start:.1f} s)")
+    print(f"run directory: {run_dir}")
+    print("\n".join(lines))
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``agrl`` console script."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] in ("-h", "--help"):
+        print(__doc__.strip() + "\n\n" + USAGE)
+        return 0 if argv else CONFIG_ERROR
+    stage, overrides = argv[0], argv[1:]
+    if stage not in STAGES:
+        print(f"agrl: unknown stage {stage!r}\n{USAGE}", file=sys.stderr)
+        return CONFIG_ERROR
+    started = False
+
+    def task(cfg: DictConfig) -> None:
+        nonlocal started
+        started = True
+        try:
+            _run(stage, cfg)
+        except ValueError as error:  # bad input in a file or setting: say what, not where
+            print(f"agrl {stage}: error: {error}", file=sys.stderr)
+            raise SystemExit(CONFIG_ERROR) from error
+
+    saved_argv = sys.argv
+    sys.argv = [f"agrl {stage}", *overrides]
+    try:
+        hydra.main(config_path="conf", config_name="config", version_base=None)(task)()
+    except SystemExit as exit_:
+        code = exit_.code if isinstance(exit_.code, int) else 1
+        # Hydra exits with 1 when the overrides do not compose: that is the user's input.
+        return CONFIG_ERROR if code == 1 and not started else code
+    finally:
+        sys.argv = saved_argv
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Hydra configs of agrl (a package so that Hydra finds them in an installed agrl)."""

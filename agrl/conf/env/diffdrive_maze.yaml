@@ -1,0 +1,17 @@
+# The differential-drive robot on the `maze` map (agrl.envs.DiffDriveEnv). Every key but
+# `name`, `cell` and `uniform_states` is a keyword argument of DiffDriveEnv.
+name: diffdrive
+map: maze                      # built-in name (dots | maze | alley_right) or an image file
+start: [510.0, 100.0, 0.0]     # start pose (x, y, theta)
+max_steps: 130                 # episode length (truncation)
+substeps: 5                    # kinematic moves per step, each undone on collision
+robot_radius: 10.0
+wheel_separation: 20.0
+max_wheel_speed: 1.0           # wheel travel per move at a command of 1
+lasers: 0                      # range sensors appended to the observation (0: the paper's)
+laser_fov: 180.0               # degrees, centred on the heading
+laser_range: 100.0             # units
+cell:                          # Go-Explore archive rule for this robot (goal features: x, y)
+  kind: distance
+  threshold: 5.0               # the original datasets keep points >= 5 units apart
+uniform_states: 386            # AGRL-'s sample count: the size of the original maze archive

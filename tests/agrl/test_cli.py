@@ -1,0 +1,56 @@
+import json
+
+import pytest
+import torch
+from tensordict import TensorDict
+
+from agrl.cli import CONFIG_ERROR, main
+from agrl.modules import load_goal_model
+
+TINY = ["explore.env_steps=12800", "explore.num_envs=32", "goal_space.train.epochs=20"]
+
+
+def test_explore_and_discover_write_their_artifacts(tmp_path):
+    run_dir = tmp_path / "run"
+    assert main(["run", f"run_dir={run_dir}", *TINY]) == 0
+    archive = TensorDict.load_memmap(run_dir / "archive")
+    assert archive["achieved_goal"].shape[-1] == 2 and len(archive) > 100
+    coverage = (run_dir / "coverage.csv").read_text().splitlines()
+    assert coverage[0] == "env_steps,cells,coverage" and len(coverage) > 3
+    model = load_goal_model(run_dir / "goal_model.pt")
+    mean, log_var = model.decode(model.sample_prior(5, torch.Generator().manual_seed(0)))
+    assert mean.shape == (5, 2) and log_var.shape == (5, 2)
+    metrics = json.loads((run_dir / "discover.json").read_text())
+    assert 0.0 <= metrics["feasibility"] <= 1.0
+    for figure in ("exploration.png", "goal_space.png"):
+        assert (run_dir / figure).stat().st_size > 10_000
+    assert "seed: 0" in (run_dir / "config.yaml").read_text()
+
+
+def test_uniform_baseline_on_the_arm(tmp_path):
+    run_dir = tmp_path / "arm"
+    args = ["explore", f"run_dir={run_dir}", "env=arm_capsule", "explore=uniform"]
+    assert main([*args, "explore.num_states=500"]) == 0
+    archive = TensorDict.load_memmap(run_dir / "archive")
+    assert archive["achieved_goal"].shape == (500, 7)
+
+
+def test_bad_command_lines_exit_2(tmp_path, capsys):
+    assert main(["fly"]) == CONFIG_ERROR
+    assert main(["explore", "env=mars", f"run_dir={tmp_path}"]) == CONFIG_ERROR
+    assert main(["explore", "explore.no_such_key=1", f"run_dir={tmp_path}"]) == CONFIG_ERROR
+    assert main(["explore", "env.map=/no/such/map.png", f"run_dir={tmp_path / 'x'}"]) == 2
+    assert "neither a built-in map" in capsys.readouterr().err
+
+
+def test_discover_without_an_archive_is_a_clear_error(tmp_path, capsys):
+    assert main(["discover", f"run_dir={tmp_path}"]) == CONFIG_ERROR
+    assert "not an agrl archive" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("space", ["vqvae", "joint"])
+def test_discover_other_goal_spaces(tmp_path, space):
+    run_dir = tmp_path / space
+    epochs = [] if space == "joint" else ["goal_space.train.epochs=20"]
+    assert main(["run", f"run_dir={run_dir}", *TINY[:2], f"goal_space={space}", *epochs]) == 0
+    assert load_goal_model(run_dir / "goal_model.pt").kind == space
