@@ -1,5 +1,7 @@
 """Reusable TorchRL / TensorDict parts of agrl (importable alone as ``agrl.modules``)."""
 
+from agrl.modules.actor_critic import make_exploration_policy as make_exploration_policy
+from agrl.modules.actor_critic import make_td3_actor_critic as make_td3_actor_critic
 from agrl.modules.cell_archive import CellArchive as CellArchive
 from agrl.modules.cell_rules import CellRule as CellRule
 from agrl.modules.cell_rules import DistanceCellRule as DistanceCellRule
@@ -27,8 +29,10 @@ from agrl.modules.goal_model_registry import GOAL_MODEL_KINDS as GOAL_MODEL_KIND
 from agrl.modules.goal_model_registry import build_goal_model as build_goal_model
 from agrl.modules.goal_model_training import EpochMetrics as EpochMetrics
 from agrl.modules.goal_model_training import fit_goal_model as fit_goal_model
+from agrl.modules.goal_transform import GoalTransform as GoalTransform
 from agrl.modules.identity_goal_model import IdentityGoalModel as IdentityGoalModel
 from agrl.modules.normalizer import Standardizer as Standardizer
+from agrl.modules.td3_update import TD3Update as TD3Update
 from agrl.modules.uniform_sampler import UniformStateSampler as UniformStateSampler
 from agrl.modules.vae import GaussianVAE as GaussianVAE
 from agrl.modules.vae import VAELoss as VAELoss

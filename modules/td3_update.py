@@ -1,0 +1,159 @@
+"""One TD3 update per call, on TorchRL's ``TD3Loss`` and ``SoftUpdate``.
+
+At batch 256 on a CPU, TD3Loss's per-call work (tensordict plumbing, parameter swapping,
+vmap) costs about as much as the arithmetic, so the update does only the calls TD3 needs:
+the critic loss on every call and the actor loss (plus the target update) only on delayed
+calls, where ``loss(batch)`` would compute both every time. ``bench/td3_updates.py``
+measures it against a bare-PyTorch TD3 on the same networks.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from tensordict.nn import TensorDictModule
+from torchrl.data import TensorSpec
+from torchrl.objectives import SoftUpdate, TD3Loss
+
+from agrl.modules.actor_critic import single_action_spec
+
+
+class TD3Update:
+    """TD3 (Fujimoto et al., 2018) gradient steps on replay batches.
+
+    Each call takes one critic step on the twin critics (one Adam over both, stacked by
+    TD3Loss); every ``policy_delay``-th call also takes one actor step, on the updated
+    critics, followed by a soft update of all target networks. The losses are
+    :class:`~torchrl.objectives.TD3Loss`'s ``value_loss`` and ``actor_loss``.
+
+    The actor's parameters are trained in place (a collector holding the actor, or the
+    exploration policy built on it, sees every update). The critics' parameters are
+    TD3Loss's: ``update.loss.qvalue_network_params`` (two stacked copies of ``critic``,
+    resampled by TorchRL so the twins differ).
+
+    Args:
+        actor: deterministic actor writing ``"action"`` (e.g. from
+            :func:`~agrl.modules.make_td3_actor_critic`).
+        critic: Q network writing ``"state_action_value"``.
+        action_spec: bounded action spec, for clipping the smoothed target actions; a
+            batched env spec (``env.action_spec``) is reduced to one sub-env's.
+        gamma: discount.
+        tau: soft-update rate of the target networks.
+        policy_noise: std of the target-policy smoothing noise.
+        noise_clip: clip of that noise.
+        policy_delay: critic steps per actor step.
+        actor_lr: Adam learning rate of the actor.
+        critic_lr: Adam learning rate of the critics.
+        loss_function: critic regression loss, ``"l2"`` (the original TD3), ``"smooth_l1"``
+            or ``"l1"``.
+        deactivate_vmap: evaluate the twin critics one after the other instead of with
+            ``torch.vmap`` (measured faster on CPU at these sizes: vmap's batched linear
+            layers cost more than two plain ones).
+
+    Raises:
+        ValueError: ``policy_delay < 1`` or an unbounded action spec.
+
+    Example:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> from torchrl.data import Bounded
+        >>> from agrl.modules import make_td3_actor_critic
+        >>> spec = Bounded(-1.0, 1.0, shape=(2,))
+        >>> actor, critic = make_td3_actor_critic(4, 2, spec)
+        >>> update = TD3Update(actor, critic, spec)
+        >>> n = 32
+        >>> step = {"observation": torch.randn(n, 4), "goal": torch.randn(n, 2)}
+        >>> batch = TensorDict(
+        ...     {**step, "action": torch.rand(n, 2) * 2 - 1,
+        ...      "next": {**step, "reward": torch.randn(n, 1),
+        ...               "done": torch.zeros(n, 1, dtype=torch.bool),
+        ...               "terminated": torch.zeros(n, 1, dtype=torch.bool)}},
+        ...     batch_size=[n],
+        ... )
+        >>> sorted(update(batch).keys()), sorted(update(batch).keys())
+        (['loss_qvalue', 'q_value'], ['loss_actor', 'loss_qvalue', 'q_value'])
+    """
+
+    def __init__(
+        self,
+        actor: TensorDictModule,
+        critic: TensorDictModule,
+        action_spec: TensorSpec,
+        *,
+        gamma: float = 0.99,
+        tau: float = 0.005,
+        policy_noise: float = 0.2,
+        noise_clip: float = 0.5,
+        policy_delay: int = 2,
+        actor_lr: float = 1e-3,
+        critic_lr: float = 1e-3,
+        loss_function: str = "l2",
+        deactivate_vmap: bool = True,
+    ) -> None:
+        if isinstance(policy_delay, bool) or not isinstance(policy_delay, int) or policy_delay < 1:
+            raise ValueError(f"policy_delay must be an int >= 1, got {policy_delay!r}")
+        self.loss = TD3Loss(
+            actor,
+            critic,
+            action_spec=single_action_spec(action_spec),
+            policy_noise=policy_noise,
+            noise_clip=noise_clip,
+            loss_function=loss_function,
+            deactivate_vmap=deactivate_vmap,
+        )
+        self.loss.make_value_estimator(gamma=gamma)
+        self.target_update = SoftUpdate(self.loss, tau=tau)
+        # Fused Adam: one kernel over all tensors instead of a Python loop of small ops.
+        self.critic_optimizer = torch.optim.Adam(
+            self.loss.qvalue_network_params.values(True, True), lr=critic_lr, fused=True
+        )
+        self.actor_optimizer = torch.optim.Adam(
+            self.loss.actor_network_params.values(True, True), lr=actor_lr, fused=True
+        )
+        self.policy_delay = policy_delay
+        self.num_updates = 0
+
+    def __call__(self, batch: TensorDictBase) -> TensorDict:
+        """One critic step, plus an actor step and target update every ``policy_delay`` calls.
+
+        Args:
+            batch: transitions with the actor's and critic's inputs, ``"action"``, and
+                ``("next", ...)`` entries: the actor's inputs, ``"reward"``, ``"done"``,
+                ``"terminated"`` (TD3 bootstraps through truncations).
+
+        Returns:
+            Detached scalars: ``"loss_qvalue"``, ``"q_value"`` (mean predicted Q), and
+            ``"loss_actor"`` on actor steps.
+        """
+        loss_qvalue, info = self.loss.value_loss(batch)
+        loss_qvalue.backward()
+        self.critic_optimizer.step()
+        self.critic_optimizer.zero_grad(set_to_none=True)
+        metrics = {"loss_qvalue": loss_qvalue.detach(), "q_value": info["pred_value"].mean()}
+        self.num_updates += 1
+        if self.num_updates % self.policy_delay == 0:
+            loss_actor, _ = self.loss.actor_loss(batch)
+            loss_actor.backward()
+            self.actor_optimizer.step()
+            self.actor_optimizer.zero_grad(set_to_none=True)
+            self.target_update.step()
+            metrics["loss_actor"] = loss_actor.detach()
+        return TensorDict(metrics)
+
+    def state_dict(self) -> dict[str, Any]:
+        """Networks, targets, optimiser moments and the update count, for resuming a run."""
+        return {
+            "loss": self.loss.state_dict(),
+            "actor_optimizer": self.actor_optimizer.state_dict(),
+            "critic_optimizer": self.critic_optimizer.state_dict(),
+            "num_updates": self.num_updates,
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restores what :meth:`state_dict` saved."""
+        self.loss.load_state_dict(state["loss"])
+        self.actor_optimizer.load_state_dict(state["actor_optimizer"])
+        self.critic_optimizer.load_state_dict(state["critic_optimizer"])
+        self.num_updates = int(state["num_updates"])

@@ -1,0 +1,129 @@
+"""TD3Update: learning on a fixed batch, policy delay, metrics, checkpoints, inputs."""
+
+from __future__ import annotations
+
+import doctest
+import io
+
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.data import Bounded
+
+from agrl.modules import TD3Update, make_td3_actor_critic, td3_update
+
+SPEC = Bounded(-1.0, 1.0, shape=(2,))
+
+
+def replay_batch(n: int = 64, seed: int = 0) -> TensorDict:
+    gen = torch.Generator().manual_seed(seed)
+
+    def step():
+        return {
+            "observation": torch.randn(n, 4, generator=gen),
+            "goal": torch.randn(n, 2, generator=gen),
+        }
+
+    return TensorDict(
+        {
+            **step(),
+            "action": torch.rand(n, 2, generator=gen) * 2 - 1,
+            "goal_state": torch.randn(n, 2, generator=gen),  # extra entries are ignored
+            "next": {
+                **step(),
+                "reward": torch.randn(n, 1, generator=gen),
+                "done": torch.zeros(n, 1, dtype=torch.bool),
+                "terminated": torch.zeros(n, 1, dtype=torch.bool),
+            },
+        },
+        batch_size=[n],
+    )
+
+
+def make_update(policy_delay: int = 2, spec=SPEC, **kwargs) -> TD3Update:
+    torch.manual_seed(0)
+    actor, critic = make_td3_actor_critic(4, 2, spec, actor_hidden=(16,), critic_hidden=(32, 32))
+    return TD3Update(actor, critic, spec, policy_delay=policy_delay, **kwargs)
+
+
+def flat(params) -> torch.Tensor:
+    return torch.cat([p.detach().flatten() for p in params.values(True, True)]).clone()
+
+
+def test_critic_loss_decreases_on_a_fixed_batch():
+    update = make_update(gamma=0.5)
+    batch = replay_batch()
+    losses = torch.stack([update(batch)["loss_qvalue"] for _ in range(150)])
+    assert losses[-10:].mean() < 0.5 * losses[:10].mean()
+
+
+@pytest.mark.parametrize("deactivate_vmap", [True, False])
+def test_actor_and_targets_move_only_every_policy_delay_calls(deactivate_vmap):
+    update = make_update(policy_delay=3, deactivate_vmap=deactivate_vmap)
+    loss = update.loss
+    actor_module_params = list(loss.actor_network.parameters())
+    batch = replay_batch()
+    for call in range(1, 7):
+        actor, target_actor = (
+            flat(loss.actor_network_params),
+            flat(loss.target_actor_network_params),
+        )
+        critic, target_critic = (
+            flat(loss.qvalue_network_params),
+            flat(loss.target_qvalue_network_params),
+        )
+        metrics = update(batch)
+        delayed = call % 3 == 0
+        assert ("loss_actor" in metrics) == delayed
+        assert not torch.equal(flat(loss.qvalue_network_params), critic)
+        for before, params in (
+            (actor, loss.actor_network_params),
+            (target_actor, loss.target_actor_network_params),
+            (target_critic, loss.target_qvalue_network_params),
+        ):
+            assert torch.equal(flat(params), before) != delayed
+    # The actor module itself is trained (collectors and exploration policies hold it).
+    assert all(
+        p is q for p, q in zip(actor_module_params, loss.actor_network_params.values(True, True))
+    )
+
+
+def test_metrics_are_detached_scalars():
+    update = make_update(policy_delay=1)
+    metrics = update(replay_batch())
+    assert set(metrics.keys()) == {"loss_qvalue", "q_value", "loss_actor"}
+    assert all(v.shape == () and not v.requires_grad for v in metrics.values())
+
+
+def test_state_dict_resumes_identically():
+    batch = replay_batch()
+    update = make_update()
+    for _ in range(3):
+        update(batch)
+    checkpoint = io.BytesIO()  # a real round trip: in memory, optimisers would share tensors
+    torch.save(update.state_dict(), checkpoint)
+    checkpoint.seek(0)
+    resumed = make_update()
+    resumed.load_state_dict(torch.load(checkpoint))
+    assert resumed.num_updates == 3
+    torch.manual_seed(1)
+    expected = [update(batch) for _ in range(2)]
+    torch.manual_seed(1)
+    got = [resumed(batch) for _ in range(2)]
+    for a, b in zip(expected, got):
+        assert torch.equal(a["loss_qvalue"], b["loss_qvalue"])
+    assert torch.equal(
+        flat(update.loss.actor_network_params), flat(resumed.loss.actor_network_params)
+    )
+
+
+def test_batched_env_action_spec_and_bad_policy_delay():
+    update = make_update(spec=Bounded(-1.0, 1.0, shape=(8, 2)))
+    update(replay_batch(n=64))  # batch size differs from the number of envs
+    with pytest.raises(ValueError, match="policy_delay"):
+        make_update(policy_delay=0)
+
+
+def test_docstring_examples_run():
+    result = doctest.testmod(td3_update)
+    assert result.attempted > 0 and result.failed == 0
