@@ -1,7 +1,7 @@
 """The ``agrl`` command: ``agrl <stage> [hydra overrides]``.
 
-Stages: ``explore``, ``discover``, ``run`` (every stage in order). Each takes Hydra overrides
-of ``agrl/conf`` (``env=arm_capsule``, ``explore.env_steps=200000``, ``seed=3``,
+Stages: ``explore``, ``discover``, ``learn``, ``run`` (all of them in order). Each takes Hydra
+overrides of ``agrl/conf`` (``env=arm_capsule``, ``explore.env_steps=200000``, ``seed=3``,
 ``run_dir=PATH``, ``-m`` for a multirun sweep); ``agrl <stage> --help`` lists the config.
 """
 
@@ -21,9 +21,14 @@ from omegaconf import DictConfig
 from agrl.artifacts import write_config
 from agrl.discover import run_discover
 from agrl.explore import run_explore
+from agrl.learn import run_learn
 
 Stage = Callable[[DictConfig, Path], Any]
-PIPELINE: dict[str, Stage] = {"explore": run_explore, "discover": run_discover}
+PIPELINE: dict[str, Stage] = {
+    "explore": run_explore,
+    "discover": run_discover,
+    "learn": run_learn,
+}
 STAGES = (*PIPELINE, "run")
 USAGE = f"usage: agrl {{{'|'.join(STAGES)}}} [hydra overrides]   (agrl STAGE --help: the config)"
 CONFIG_ERROR = 2  # exit status of a bad command line or config, as argparse uses

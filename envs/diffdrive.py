@@ -121,6 +121,7 @@ class DiffDriveEnv(EnvBase):
             seed if seed is not None else int(torch.empty((), dtype=torch.int64).random_())
         )
         self._last_state = self._start.expand(num_envs, 3).clone()
+        self._start_pool: torch.Tensor | None = None
         self._make_specs(num_envs)
 
     # ------------------------------------------------------------------ specs
@@ -200,6 +201,11 @@ class DiffDriveEnv(EnvBase):
             if tensordict is None or "state" not in tensordict:
                 raise ValueError('reset(td, set_state=True) needs the robot poses under "state"')
             state = self._checked_state(tensordict.get("state"))
+        elif self._start_pool is not None:
+            pick = torch.randint(
+                len(self._start_pool), (n,), generator=self._generator, device=self.device
+            )
+            state = self._start_pool[pick]
         else:
             state = self._start.expand(n, 3).clone()
         reset_mask = tensordict.get("_reset", None) if tensordict is not None else None
@@ -214,6 +220,22 @@ class DiffDriveEnv(EnvBase):
             terminated=zeros.clone(),
             truncated=zeros.clone(),
         )
+
+    def set_start_states(self, states: torch.Tensor | None) -> None:
+        """Resets (without ``set_state``) draw each robot's pose uniformly from ``states``
+        ``[M, 3]`` instead of the start pose; ``None`` restores the start pose.
+
+        Training can so begin episodes all over the map, e.g. from a Go-Explore archive.
+        """
+        if states is not None:
+            states = states.to(device=self.device, dtype=torch.float32).reshape(-1, 3)
+            if len(states) == 0:
+                raise ValueError("set_start_states needs at least one state")
+            valid = torch.isfinite(states).all(-1) & self._free_at(states[:, :2])
+            if not valid.all():
+                bad = int((~valid).nonzero()[0, 0])
+                raise ValueError(f"start state {bad} = {states[bad].tolist()} is not free")
+        self._start_pool = states
 
     def _checked_state(self, state: torch.Tensor) -> torch.Tensor:
         """Validates poses given to ``set_state``: shape, finite, collision-free."""
@@ -235,6 +257,13 @@ class DiffDriveEnv(EnvBase):
         if seed is None:
             seed = int(torch.empty((), dtype=torch.int64).random_())
         self._generator.manual_seed(seed)
+
+    def get_extra_state(self) -> dict[str, torch.Tensor]:
+        """The generator's state, so that ``env.state_dict()`` makes runs resumable."""
+        return {"generator": self._generator.get_state()}
+
+    def set_extra_state(self, state: dict[str, torch.Tensor]) -> None:
+        self._generator.set_state(state["generator"])
 
     def rand_action(self, tensordict: TensorDictBase | None = None) -> TensorDictBase:
         """Uniform random wheel commands, drawn from the env's own (seeded) generator."""

@@ -10,3 +10,4 @@ cell:                          # Go-Explore archive rule (goal features: the 7 j
   kind: distance
   threshold: 0.1
 uniform_states: 2000           # AGRL-'s sample count
+success_threshold: 0.1         # evaluation: a target is reached within 0.1 rad (joint-space L2)

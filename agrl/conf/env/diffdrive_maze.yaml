@@ -15,3 +15,4 @@ cell:                          # Go-Explore archive rule for this robot (goal fe
   kind: distance
   threshold: 5.0               # the original datasets keep points >= 5 units apart
 uniform_states: 386            # AGRL-'s sample count: the size of the original maze archive
+success_threshold: 10.0        # evaluation: a target is reached within 10 units

@@ -1,0 +1,25 @@
+# Goal-conditioned TD3 (paper section IV-C) on TorchRL's TD3Loss, Collector and replay buffer.
+env_steps: 1500000             # training budget, all robots counted
+num_envs: 64                   # robots stepped in parallel by the collector
+start: fixed                   # fixed: every episode from the env's start pose | archive: from
+                               # archived states (Go-Explore's free set_state); eval stays fixed
+warmup_frames: 64000           # uniform random actions before the policy acts
+updates_per_step: 0.05         # gradient steps per env step (the original: 20 per 200-step episode)
+batch_size: 1024               # transitions per gradient step
+buffer_size: 1000000           # replay capacity (transitions)
+gamma: 0.98                    # discount (time-limit ends bootstrap: truncated, not terminated)
+tau: 0.005                     # target-network soft-update rate
+policy_noise: 0.2              # TD3 target-policy smoothing noise (std)
+noise_clip: 0.5                # ... and its clip
+policy_delay: 2                # critic steps per actor step
+actor_lr: 1.0e-3
+critic_lr: 1.0e-3
+exploration_sigma: 0.3         # std of the Gaussian exploration noise at the start ...
+exploration_sigma_end: 0.1     # ... annealed linearly to this over the budget
+actor_hidden: [64, 64]         # the original's actor
+critic_hidden: [256, 256]      # the original's twin critics
+eval_every: 250000             # env steps between evaluations on the held-out targets
+eval_targets: 200              # held-out targets from env.sample_valid_goals (never the archive)
+eval_seed: 20240101            # their fixed seed: every run evaluates on the same targets
+success_threshold: ${env.success_threshold}  # final distance counted as success
+checkpoint_every: 500000       # env steps between atomic checkpoints (resume=true continues)

@@ -1,0 +1,103 @@
+"""Stage 4, evaluate: the deterministic policy on held-out valid targets (paper section V).
+
+The targets come from the env's ``sample_valid_goals`` with a fixed seed (the same for every
+run, never the training archive). The policy is given the target's encoding (VAE encoder
+mean, VQ-VAE nearest code, the raw target for the identity model); distances are measured
+to the true target, in goal-feature units.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import torch
+from omegaconf import DictConfig
+from tensordict import TensorDict
+from tensordict.nn import TensorDictModule
+from torchrl.envs import EnvBase, TransformedEnv
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from agrl.factories import make_env
+from agrl.modules import GoalModel, GoalTransform
+
+
+@dataclass(frozen=True)
+class EvalResult:
+    """The paper's metrics over the held-out targets.
+
+    Attributes:
+        success: fraction of episodes ending within ``success_threshold`` of their target.
+        final_distance_mean: mean final distance to the target.
+        final_distance_median: median final distance to the target.
+        sum_sq_error: mean over targets of the per-episode sum of squared distances (the
+            paper's metric).
+        n_targets: number of targets.
+        env_steps: training env steps when evaluated.
+    """
+
+    success: float
+    final_distance_mean: float
+    final_distance_median: float
+    sum_sq_error: float
+    n_targets: int
+    env_steps: int
+
+    def as_metrics(self) -> dict[str, float]:
+        """The ``eval/...`` metric names."""
+        values = dataclasses.asdict(self)
+        return {f"eval/{k}": float(v) for k, v in values.items() if k != "env_steps"}
+
+
+def make_goal_env(
+    cfg: DictConfig, goal_model: GoalModel, num_envs: int, seed: int
+) -> TransformedEnv:
+    """The env of ``cfg`` with the goal transform of ``cfg.reward`` over ``goal_model``."""
+    env = make_env(cfg.env, num_envs, cfg.device, seed=seed)
+    return TransformedEnv(env, GoalTransform(goal_model, cfg.reward, seed=seed))
+
+
+class Evaluator:
+    """Evaluates actors on a fixed set of held-out targets.
+
+    Args:
+        cfg: the run config (``env``, ``reward``, ``learn.eval_targets``, ``learn.eval_seed``,
+            ``learn.success_threshold``).
+        goal_model: the goal model the policy is conditioned through.
+    """
+
+    def __init__(self, cfg: DictConfig, goal_model: GoalModel) -> None:
+        learn = cfg.learn
+        self.env = make_goal_env(cfg, goal_model, learn.eval_targets, seed=learn.eval_seed)
+        generator = torch.Generator(device=self.env.device).manual_seed(learn.eval_seed)
+        self.targets = self.base_env.sample_valid_goals(learn.eval_targets, generator)
+        with torch.no_grad():
+            self.codes = goal_model.encode(self.targets.to(goal_model.device)).to(self.env.device)
+        self.threshold = float(learn.success_threshold)
+        self.max_steps = int(self.base_env.max_steps)
+
+    @property
+    def base_env(self) -> EnvBase:
+        return self.env.base_env
+
+    @torch.no_grad()
+    def __call__(self, actor: TensorDictModule, env_steps: int) -> tuple[EvalResult, TensorDict]:
+        """Runs one episode per target; returns the metrics and the rollout ``[n, T]``."""
+        n = len(self.targets)
+        start = TensorDict({"goal": self.codes, "goal_state": self.targets}, batch_size=[n])
+        td = self.env.reset(start)
+        with set_exploration_type(ExplorationType.DETERMINISTIC):
+            rollout = self.env.rollout(
+                self.max_steps, actor, tensordict=td, auto_reset=False, break_when_any_done=False
+            )
+        distance = (rollout["next", "achieved_goal"] - self.targets[:, None]).norm(dim=-1)
+        final = distance[:, -1]
+        result = EvalResult(
+            success=float((final <= self.threshold).float().mean()),
+            final_distance_mean=float(final.mean()),
+            final_distance_median=float(final.median()),
+            sum_sq_error=float(distance.pow(2).sum(-1).mean()),
+            n_targets=n,
+            env_steps=int(env_steps),
+        )
+        return result, rollout

@@ -1,0 +1,269 @@
+"""Stage 3, learn: one goal-conditioned TD3 policy on goals from the goal model's prior.
+
+The recipe, top to bottom (every hyper-parameter is in ``agrl/conf/learn/td3.yaml``):
+
+1. the env of ``cfg.env`` with :class:`~agrl.modules.GoalTransform` (a goal code per episode
+   from the prior; reward ``mse`` or ``log``), ``learn.num_envs`` robots at once;
+2. a goal-conditioned actor and twin critics, Gaussian exploration noise on the actor;
+3. TorchRL's ``Collector`` gathers one episode per robot per batch (uniform random actions
+   for the first ``warmup_frames``) into a ``TensorDictReplayBuffer``;
+4. after each batch, ``updates_per_step`` x frames TD3 updates (TorchRL's ``TD3Loss``);
+5. every ``eval_every`` env steps the deterministic policy is evaluated on held-out targets
+   (:class:`~agrl.evaluate.Evaluator`), and every ``checkpoint_every`` the whole training
+   state is checkpointed atomically, so ``resume=true`` continues a killed run to the same
+   numbers.
+
+Writes ``metrics.csv``, ``eval.json``, ``learning_curve.png``, ``trajectories.png`` and
+``checkpoints/``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import shutil
+import time
+from pathlib import Path
+from typing import Any
+
+import matplotlib.pyplot as plt
+import torch
+from omegaconf import DictConfig
+from torchrl.collectors import Collector
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+from tqdm import tqdm
+
+from agrl.artifacts import write_csv, write_json
+from agrl.discover import GOAL_MODEL_FILE
+from agrl.envs.plotting import save_figure, save_trajectories_png
+from agrl.evaluate import EvalResult, Evaluator, make_goal_env
+from agrl.explore import ARCHIVE_DIR
+from agrl.modules import (
+    CellArchive,
+    TD3Update,
+    load_goal_model,
+    make_exploration_policy,
+    make_td3_actor_critic,
+)
+
+CHECKPOINT_DIR = "checkpoints"
+METRICS_CSV = "metrics.csv"
+METRIC_NAMES = (
+    "env_steps",
+    "updates",
+    "seconds",
+    "eval/success",
+    "eval/final_distance_mean",
+    "eval/final_distance_median",
+    "eval/sum_sq_error",
+    "train/loss_qvalue",
+    "train/loss_actor",
+    "train/q_value",
+    "train/reward",
+    "charts/SPS",
+)
+
+
+@dataclasses.dataclass
+class Progress:
+    """The training loop's own counters (checkpointed with the rest)."""
+
+    frames: int = 0
+    updates: int = 0
+    seconds: float = 0.0
+    next_eval: int = 0
+    next_checkpoint: int = 0
+    rows: list = dataclasses.field(default_factory=list)
+
+
+def _start_states(cfg: DictConfig, run_dir: Path, env: Any) -> None:
+    if cfg.learn.start == "fixed":
+        return
+    if cfg.learn.start != "archive":
+        raise ValueError(f"learn.start={cfg.learn.start!r}: expected 'fixed' or 'archive'")
+    if not hasattr(env.base_env, "set_start_states"):
+        raise ValueError(f"learn.start=archive is not supported by {type(env.base_env).__name__}")
+    archive = CellArchive.load(run_dir / ARCHIVE_DIR)
+    env.base_env.set_start_states(archive.env_states["state"])
+
+
+def _mean_losses(losses: list) -> dict[str, float]:
+    """Mean of each TD3 loss term over a batch's updates (actor terms on actor steps only)."""
+    means = {}
+    for key in ("loss_qvalue", "loss_actor", "q_value"):
+        values = [loss[key] for loss in losses if key in loss]
+        if values:
+            means[f"train/{key}"] = float(torch.stack(values).mean())
+    return means
+
+
+def _learning_curve(path: Path, rows: list[dict[str, float]], title: str) -> None:
+    fig, (success_ax, distance_ax) = plt.subplots(1, 2, figsize=(11, 4.5))
+    steps = [r["env_steps"] for r in rows]
+    success_ax.plot(steps, [r["eval/success"] for r in rows], marker="o")
+    success_ax.set_ylim(-0.02, 1.02)
+    success_ax.set_ylabel("success on held-out targets")
+    distance_ax.plot(steps, [r["eval/final_distance_median"] for r in rows], marker="o")
+    distance_ax.plot(steps, [r["eval/final_distance_mean"] for r in rows], marker=".", ls="--")
+    distance_ax.legend(["median", "mean"])
+    distance_ax.set_ylabel("final distance to the target")
+    for ax in (success_ax, distance_ax):
+        ax.set_xlabel("env steps")
+        ax.grid(alpha=0.3)
+    fig.suptitle(title)
+    save_figure(fig, path)
+
+
+class Checkpointer:
+    """The whole training state in ``checkpoints/``, written atomically (temp dir + rename)."""
+
+    def __init__(self, run_dir: Path) -> None:
+        self.path = run_dir / CHECKPOINT_DIR / "last"
+
+    def exists(self) -> bool:
+        return (self.path / "state.pt").is_file()
+
+    def save(self, state: dict[str, Any], buffer: TensorDictReplayBuffer) -> None:
+        tmp = self.path.with_name(".last.tmp")
+        shutil.rmtree(tmp, ignore_errors=True)
+        tmp.mkdir(parents=True)
+        buffer.dumps(tmp / "replay_buffer")
+        torch.save(state, tmp / "state.pt")
+        old = self.path.with_name(".last.old")
+        shutil.rmtree(old, ignore_errors=True)
+        if self.path.exists():
+            os.replace(self.path, old)
+        os.replace(tmp, self.path)
+        shutil.rmtree(old, ignore_errors=True)
+
+    def load(self, buffer: TensorDictReplayBuffer) -> dict[str, Any]:
+        buffer.loads(self.path / "replay_buffer")
+        return torch.load(self.path / "state.pt", weights_only=False)
+
+
+def run_learn(cfg: DictConfig, run_dir: Path) -> EvalResult:
+    """Trains and evaluates the policy of ``cfg`` on ``run_dir/goal_model.pt``."""
+    learn = cfg.learn
+    goal_model = load_goal_model(run_dir / GOAL_MODEL_FILE, device=cfg.device)
+    torch.manual_seed(cfg.seed)
+
+    env = make_goal_env(cfg, goal_model, learn.num_envs, seed=cfg.seed)
+    _start_states(cfg, run_dir, env)
+    observation_dim = env.observation_spec["observation"].shape[-1]
+    actor, critic = make_td3_actor_critic(
+        observation_dim,
+        goal_model.code_dim,
+        env.action_spec,
+        actor_hidden=tuple(learn.actor_hidden),
+        critic_hidden=tuple(learn.critic_hidden),
+        device=cfg.device,
+    )
+    policy = make_exploration_policy(
+        actor,
+        env.action_spec,
+        learn.exploration_sigma,
+        sigma_end=learn.exploration_sigma_end,
+        annealing_num_steps=learn.env_steps,
+    )
+    update = TD3Update(
+        actor,
+        critic,
+        env.action_spec,
+        gamma=learn.gamma,
+        tau=learn.tau,
+        policy_noise=learn.policy_noise,
+        noise_clip=learn.noise_clip,
+        policy_delay=learn.policy_delay,
+        actor_lr=learn.actor_lr,
+        critic_lr=learn.critic_lr,
+    )
+    buffer = TensorDictReplayBuffer(
+        storage=LazyTensorStorage(learn.buffer_size, device=cfg.device),
+        batch_size=learn.batch_size,
+    )
+    # One episode per robot per batch, every batch starting with a reset of all robots: the
+    # batch boundaries are then exact checkpoint points.
+    frames_per_batch = learn.num_envs * env.base_env.max_steps
+    collector = Collector(
+        env,
+        policy,
+        frames_per_batch=frames_per_batch,
+        total_frames=learn.env_steps,
+        init_random_frames=learn.warmup_frames,
+        reset_at_each_iter=True,
+    )
+    evaluator = Evaluator(cfg, goal_model)
+    progress = Progress(next_eval=learn.eval_every, next_checkpoint=learn.checkpoint_every)
+    checkpointer = Checkpointer(run_dir)
+
+    if cfg.resume and checkpointer.exists():
+        state = checkpointer.load(buffer)
+        update.load_state_dict(state["update"])
+        policy.load_state_dict(state["policy"])
+        collector.load_state_dict(state["collector"])
+        env.base_env.load_state_dict(state["base_env"])
+        torch.set_rng_state(state["torch_rng"])
+        progress = Progress(**state["progress"])
+
+    def checkpoint() -> None:
+        state = {
+            "update": update.state_dict(),
+            "policy": policy.state_dict(),
+            "collector": collector.state_dict(),
+            "base_env": env.base_env.state_dict(),
+            "torch_rng": torch.get_rng_state(),
+            "progress": dataclasses.asdict(progress),
+        }
+        checkpointer.save(state, buffer)
+
+    def evaluate(frames: int, train: dict[str, float], sps: float) -> EvalResult:
+        """Evaluates, appends a row to ``metrics.csv`` and redraws ``trajectories.png``."""
+        result, rollout = evaluator(actor, frames)
+        row = {"env_steps": frames, "updates": progress.updates, "seconds": progress.seconds}
+        row.update({**result.as_metrics(), **train, "charts/SPS": sps})
+        progress.rows.append(row)
+        table = [[r.get(k, "") for k in METRIC_NAMES] for r in progress.rows]
+        write_csv(run_dir / METRICS_CSV, METRIC_NAMES, table)
+        save_trajectories_png(
+            run_dir / "trajectories.png",
+            evaluator.base_env,
+            rollout["next", "achieved_goal"][:16],
+            goals=evaluator.targets[:16],
+            title=f"evaluation at {frames} env steps: success {result.success:.2f}",
+        )
+        return result
+
+    bar = tqdm(total=learn.env_steps, initial=progress.frames, desc="learn", unit="step")
+    result = None
+    tic = time.perf_counter()
+    for batch in collector:
+        progress.frames += batch.numel()
+        buffer.extend(batch.reshape(-1))
+        policy[-1].step(batch.numel())
+        train = {"train/reward": float(batch["next", "reward"].mean())}
+        if progress.frames > learn.warmup_frames:
+            steps = round(learn.updates_per_step * batch.numel())
+            losses = [update(buffer.sample()) for _ in range(steps)]
+            progress.updates += steps
+            train.update(_mean_losses(losses))
+        elapsed = time.perf_counter() - tic
+        progress.seconds += elapsed
+        if progress.frames >= progress.next_eval or progress.frames >= learn.env_steps:
+            result = evaluate(progress.frames, train, batch.numel() / elapsed)
+            progress.next_eval += learn.eval_every
+            bar.set_postfix(
+                success=f"{result.success:.2f}", median=f"{result.final_distance_median:.1f}"
+            )
+        if progress.frames >= progress.next_checkpoint:
+            checkpoint()
+            progress.next_checkpoint += learn.checkpoint_every
+        bar.update(progress.frames - bar.n)
+        tic = time.perf_counter()
+    bar.close()
+    collector.shutdown()
+    if result is None:
+        raise ValueError("learn.env_steps is smaller than one batch: nothing was trained")
+    write_json(run_dir / "eval.json", dataclasses.asdict(result))
+    title = f"{cfg.goal_space.kind} goals, {cfg.reward} reward"
+    _learning_curve(run_dir / "learning_curve.png", progress.rows, title)
+    return result
