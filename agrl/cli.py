@@ -3,6 +3,7 @@
 Stages: ``explore``, ``discover``, ``learn``, ``run`` (all of them in order). Each takes Hydra
 overrides of ``agrl/conf`` (``env=arm_capsule``, ``explore.env_steps=200000``, ``seed=3``,
 ``run_dir=PATH``, ``-m`` for a multirun sweep); ``agrl <stage> --help`` lists the config.
+``agrl report RUNS_DIR... [--out DIR] [--group-by KEY ...]`` compares finished runs.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from agrl.artifacts import write_config
 from agrl.discover import run_discover
 from agrl.explore import run_explore
 from agrl.learn import run_learn
+from agrl.report import main_report
 
 Stage = Callable[[DictConfig, Path], Any]
 PIPELINE: dict[str, Stage] = {
@@ -29,7 +31,7 @@ PIPELINE: dict[str, Stage] = {
     "discover": run_discover,
     "learn": run_learn,
 }
-STAGES = (*PIPELINE, "run")
+STAGES = (*PIPELINE, "run", "report")
 USAGE = f"usage: agrl {{{'|'.join(STAGES)}}} [hydra overrides]   (agrl STAGE --help: the config)"
 CONFIG_ERROR = 2  # exit status of a bad command line or config, as argparse uses
 
@@ -64,6 +66,8 @@ def main(argv: list[str] | None = None) -> int:
         print(__doc__.strip() + "\n\n" + USAGE)
         return 0 if argv else CONFIG_ERROR
     stage, overrides = argv[0], argv[1:]
+    if stage == "report":  # compares finished runs: plain arguments, no Hydra config
+        return main_report(overrides)
     if stage not in STAGES:
         print(f"agrl: unknown stage {stage!r}\n{USAGE}", file=sys.stderr)
         return CONFIG_ERROR

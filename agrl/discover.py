@@ -104,7 +104,12 @@ def run_discover(cfg: DictConfig, run_dir: Path) -> GoalModelMetrics:
     model = model.to(cfg.device)
     train = space.get("train", {})
     history: list[EpochMetrics] = []
-    bar = tqdm(total=train.get("epochs", 0), desc=f"discover ({space['kind']})", unit="epoch")
+    bar = tqdm(
+        total=train.get("epochs", 0),
+        desc=f"discover ({space['kind']})",
+        unit="epoch",
+        mininterval=1.0,
+    )
 
     def on_epoch(metrics: EpochMetrics) -> None:
         history.append(metrics)

@@ -15,11 +15,13 @@ import torch
 from omegaconf import DictConfig
 from tensordict import TensorDict
 from tensordict.nn import TensorDictModule
-from torchrl.envs import EnvBase, TransformedEnv
+from torchrl.envs import Compose, EnvBase, ObservationNorm, TransformedEnv
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from agrl.factories import make_env
-from agrl.modules import GoalModel, GoalTransform
+from agrl.modules import GoalModel, GoalTransform, RobotFrameGoal
+
+POLICY_GOAL = "policy_goal"  # the goal code as the actor and critics see it
 
 
 @dataclass(frozen=True)
@@ -52,9 +54,28 @@ class EvalResult:
 def make_goal_env(
     cfg: DictConfig, goal_model: GoalModel, num_envs: int, seed: int
 ) -> TransformedEnv:
-    """The env of ``cfg`` with the goal transform of ``cfg.reward`` over ``goal_model``."""
+    """The env of ``cfg`` with the goal transform of ``cfg.reward`` over ``goal_model`` (and,
+    when ``env.robot_frame_goal``, the decoded goal in the robot frame in the observation)."""
     env = make_env(cfg.env, num_envs, cfg.device, seed=seed)
-    return TransformedEnv(env, GoalTransform(goal_model, cfg.reward, seed=seed))
+    transforms = [GoalTransform(goal_model, cfg.reward, seed=seed), _policy_goal(goal_model)]
+    if cfg.env.get("robot_frame_goal", False):
+        transforms.append(RobotFrameGoal())
+    return TransformedEnv(env, Compose(*transforms))
+
+
+def _policy_goal(goal_model: GoalModel) -> ObservationNorm:
+    """``"goal"`` standardised as ``POLICY_GOAL`` for the networks: raw targets (the identity
+    model's codes, e.g. pixels) in the goal model's normalised space, other codes unchanged."""
+    zeros = torch.zeros(goal_model.code_dim, device=goal_model.device)
+    if goal_model.kind == "joint":
+        offset = goal_model.normalize(zeros)
+        scale = 1.0 / (goal_model.normalize(zeros + 1.0) - offset)
+        loc = -offset * scale
+    else:
+        loc, scale = zeros, zeros + 1.0
+    return ObservationNorm(
+        loc=loc, scale=scale, in_keys=["goal"], out_keys=[POLICY_GOAL], standard_normal=True
+    )
 
 
 class Evaluator:

@@ -56,7 +56,9 @@ def _go_explore(cfg: DictConfig, env, archive: CellArchive) -> list[tuple[int, i
         seed=cfg.seed,
     )
     rows = [(0, len(archive), measure_coverage(env, archive.goals).coverage)]
-    with tqdm(total=collector.total_frames, desc="explore", unit="step", unit_scale=True) as bar:
+    with tqdm(
+        total=collector.total_frames, desc="explore", unit="step", unit_scale=True, mininterval=1.0
+    ) as bar:
         for _ in collector:
             coverage = measure_coverage(env, archive.goals).coverage
             rows.append((collector.frames, len(archive), coverage))

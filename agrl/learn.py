@@ -36,7 +36,7 @@ from tqdm import tqdm
 from agrl.artifacts import write_csv, write_json
 from agrl.discover import GOAL_MODEL_FILE
 from agrl.envs.plotting import save_figure, save_trajectories_png
-from agrl.evaluate import EvalResult, Evaluator, make_goal_env
+from agrl.evaluate import POLICY_GOAL, EvalResult, Evaluator, make_goal_env
 from agrl.explore import ARCHIVE_DIR
 from agrl.modules import (
     CellArchive,
@@ -156,6 +156,7 @@ def run_learn(cfg: DictConfig, run_dir: Path) -> EvalResult:
         env.action_spec,
         actor_hidden=tuple(learn.actor_hidden),
         critic_hidden=tuple(learn.critic_hidden),
+        goal_key=POLICY_GOAL,
         device=cfg.device,
     )
     policy = make_exploration_policy(
@@ -233,7 +234,9 @@ def run_learn(cfg: DictConfig, run_dir: Path) -> EvalResult:
         )
         return result
 
-    bar = tqdm(total=learn.env_steps, initial=progress.frames, desc="learn", unit="step")
+    bar = tqdm(
+        total=learn.env_steps, initial=progress.frames, desc="learn", unit="step", mininterval=1.0
+    )
     result = None
     tic = time.perf_counter()
     for batch in collector:

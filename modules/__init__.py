@@ -32,6 +32,7 @@ from agrl.modules.goal_model_training import fit_goal_model as fit_goal_model
 from agrl.modules.goal_transform import GoalTransform as GoalTransform
 from agrl.modules.identity_goal_model import IdentityGoalModel as IdentityGoalModel
 from agrl.modules.normalizer import Standardizer as Standardizer
+from agrl.modules.robot_frame_goal import RobotFrameGoal as RobotFrameGoal
 from agrl.modules.td3_update import TD3Update as TD3Update
 from agrl.modules.uniform_sampler import UniformStateSampler as UniformStateSampler
 from agrl.modules.vae import GaussianVAE as GaussianVAE

@@ -17,6 +17,7 @@ Example:
 from __future__ import annotations
 
 import abc
+import itertools
 from collections.abc import Sequence
 from typing import Any
 
@@ -24,6 +25,7 @@ import numpy as np
 import torch
 
 _EXACT = "donot_use_mm_for_euclid_dist"  # the matmul form loses ~1e-4 units: thresholds drift
+_HASHED_MAX_DIM = 3  # up to this goal dimension, neighbour boxes beat a scan of the archive
 
 
 class CellRule(abc.ABC):
@@ -112,15 +114,51 @@ class DistanceCellRule(CellRule):
     def _nearest(
         self, archive_goals: torch.Tensor, candidates: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor]:
-        """Distance to, and index of, the nearest archived goal for each candidate."""
+        """Distance to, and index of, the nearest archived goal for each candidate.
+
+        Exact below the threshold only: a candidate with no archived goal closer than the
+        threshold may get any distance >= threshold (and index -1).
+        """
         if len(archive_goals) == 0 or len(candidates) == 0:
             inf = torch.full((len(candidates),), float("inf"), device=candidates.device)
             return inf, torch.full((len(candidates),), -1, device=candidates.device)
+        if candidates.shape[-1] <= _HASHED_MAX_DIM:
+            return self._nearest_hashed(archive_goals, candidates)
         parts = [
             torch.cdist(block, archive_goals, compute_mode=_EXACT).min(dim=1)
             for block in candidates.split(self.chunk)  # bounds the [chunk, C] distance matrix
         ]
         return torch.cat([p.values for p in parts]), torch.cat([p.indices for p in parts])
+
+    def _nearest_hashed(
+        self, archive_goals: torch.Tensor, candidates: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """:meth:`_nearest` through boxes of side ``threshold``: an archived goal closer than
+        the threshold to a candidate lies in the candidate's box or in one of its
+        ``3^dim - 1`` neighbours, so only those are compared (3^dim boxes of a few goals)."""
+        archive_box = torch.floor(archive_goals / self.threshold).long()
+        candidate_box = torch.floor(candidates / self.threshold).long()
+        low = torch.minimum(archive_box.min(0).values, candidate_box.min(0).values) - 1
+        extent = torch.maximum(archive_box.max(0).values, candidate_box.max(0).values) - low + 2
+        stride = torch.cumprod(torch.cat((extent.new_ones(1), extent[:-1])), 0)
+        order = ((archive_box - low) * stride).sum(-1).argsort()
+        keys = ((archive_box[order] - low) * stride).sum(-1)
+        offsets = torch.tensor(
+            list(itertools.product((-1, 0, 1), repeat=candidates.shape[-1])), device=keys.device
+        )
+        neighbours = (((candidate_box - low)[:, None] + offsets) * stride).sum(-1)  # [M, 3^d]
+        first = torch.searchsorted(keys, neighbours)
+        count = torch.searchsorted(keys, neighbours, right=True) - first
+        slot = torch.arange(max(int(count.max()), 1), device=keys.device)
+        taken = (slot < count[..., None]).flatten(1)  # [M, 3^d * most goals in one box]
+        cell = order[(first[..., None] + slot).clamp(max=len(order) - 1)].flatten(1)
+        distance = (archive_goals[cell] - candidates[:, None]).norm(dim=-1)
+        distance = distance.masked_fill(~taken, float("inf"))
+        values = distance.min(1).values
+        # The lowest index among equally near goals, as the cdist path's min returns.
+        none = len(archive_goals)
+        nearest = cell.masked_fill(distance != values[:, None], none).min(1).values
+        return values, torch.where(torch.isfinite(values), nearest, -1)
 
     def assign(
         self, archive_goals: torch.Tensor, candidates: torch.Tensor

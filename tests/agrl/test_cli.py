@@ -7,7 +7,18 @@ from tensordict import TensorDict
 from agrl.cli import CONFIG_ERROR, main
 from agrl.modules import load_goal_model
 
-TINY = ["explore.env_steps=12800", "explore.num_envs=32", "goal_space.train.epochs=20"]
+TINY = [
+    "explore.env_steps=12800",
+    "explore.num_envs=32",
+    "goal_space.train.epochs=20",
+    "env.max_steps=50",
+    "explore.explore_steps=50",
+    "learn.env_steps=1600",
+    "learn.num_envs=16",
+    "learn.warmup_frames=800",
+    "learn.eval_targets=16",
+    "learn.batch_size=64",
+]
 
 
 def test_explore_and_discover_write_their_artifacts(tmp_path):
@@ -22,7 +33,9 @@ def test_explore_and_discover_write_their_artifacts(tmp_path):
     assert mean.shape == (5, 2) and log_var.shape == (5, 2)
     metrics = json.loads((run_dir / "discover.json").read_text())
     assert 0.0 <= metrics["feasibility"] <= 1.0
-    for figure in ("exploration.png", "goal_space.png"):
+    evaluation = json.loads((run_dir / "eval.json").read_text())
+    assert evaluation["n_targets"] == 16 and evaluation["env_steps"] == 1600
+    for figure in ("exploration.png", "goal_space.png", "learning_curve.png", "trajectories.png"):
         assert (run_dir / figure).stat().st_size > 10_000
     assert "seed: 0" in (run_dir / "config.yaml").read_text()
 
@@ -51,6 +64,6 @@ def test_discover_without_an_archive_is_a_clear_error(tmp_path, capsys):
 @pytest.mark.parametrize("space", ["vqvae", "joint"])
 def test_discover_other_goal_spaces(tmp_path, space):
     run_dir = tmp_path / space
-    epochs = [] if space == "joint" else ["goal_space.train.epochs=20"]
-    assert main(["run", f"run_dir={run_dir}", *TINY[:2], f"goal_space={space}", *epochs]) == 0
+    epochs = ["goal_space.train.epochs=0"] if space == "joint" else []
+    assert main(["run", f"run_dir={run_dir}", *TINY, f"goal_space={space}", *epochs]) == 0
     assert load_goal_model(run_dir / "goal_model.pt").kind == space

@@ -8,6 +8,6 @@ orientation_tolerance: 0.25
 num_threads: 0
 cell:                          # Go-Explore archive rule (goal features: the 7 joint angles, rad)
   kind: distance
-  threshold: 0.1
-uniform_states: 2000           # AGRL-'s sample count
+  threshold: 0.15              # 870 cells cover the whole capsule height by 200k steps
+uniform_states: 1870           # AGRL-'s sample count (the Go-Explore archive at 500k steps)
 success_threshold: 0.1         # evaluation: a target is reached within 0.1 rad (joint-space L2)

@@ -16,3 +16,5 @@ cell:                          # Go-Explore archive rule for this robot (goal fe
   threshold: 5.0               # the original datasets keep points >= 5 units apart
 uniform_states: 3717           # AGRL-'s sample count: the size of the original dots archive
 success_threshold: 10.0        # evaluation: a target is reached within 10 units
+robot_frame_goal: true         # learning: append the decoded goal in the robot frame to the
+                               # observation (the lever reference/learning-notes.md measured)

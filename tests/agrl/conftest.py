@@ -1,0 +1,62 @@
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hydra import compose, initialize_config_module
+from omegaconf import DictConfig
+from PIL import Image
+
+# A small open room around the start pose: goals are reachable in a few steps.
+OPEN_ROOM = [
+    "env.max_steps=30",
+    "env.start=[500.0,500.0,0.0]",
+    "explore.env_steps=9600",
+    "explore.num_envs=16",
+    "explore.explore_steps=30",
+    "goal_space.train.epochs=150",
+    "goal_space.train.lr=1e-3",
+    "goal_space.train.batch_size=64",
+    "learn.num_envs=32",
+    "learn.warmup_frames=1920",
+    "learn.batch_size=256",
+    "learn.eval_targets=64",
+]
+
+
+def _compose(*overrides: str) -> DictConfig:
+    with initialize_config_module("agrl.conf", version_base=None):
+        return compose("config", overrides=list(overrides))
+
+
+@pytest.fixture(scope="session")
+def compose_config():
+    """Composes agrl's Hydra config with overrides, as the CLI does."""
+    return _compose
+
+
+@pytest.fixture(scope="session")
+def open_room_map(tmp_path_factory) -> Path:
+    image = np.zeros((600, 600), dtype=np.uint8)
+    image[440:561, 440:561] = 255
+    path = tmp_path_factory.mktemp("maps") / "open_room.png"
+    Image.fromarray(image).save(path)
+    return path
+
+
+@pytest.fixture(scope="session")
+def open_room(open_room_map) -> list[str]:
+    """Overrides of a tiny pipeline on the open room."""
+    return [f"env.map={open_room_map}", *OPEN_ROOM]
+
+
+@pytest.fixture(scope="session")
+def room_run(tmp_path_factory, open_room) -> Path:
+    """The open room explored and discovered once; tests copy it before learning."""
+    from agrl.discover import run_discover
+    from agrl.explore import run_explore
+
+    run_dir = tmp_path_factory.mktemp("room")
+    cfg = _compose(*open_room)
+    run_explore(cfg, run_dir)
+    run_discover(cfg, run_dir)
+    return run_dir

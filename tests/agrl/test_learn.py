@@ -1,0 +1,87 @@
+import json
+import shutil
+
+import pytest
+import torch
+from tensordict.nn import TensorDictModule
+
+from agrl import learn as learn_stage
+from agrl.artifacts import read_csv
+from agrl.evaluate import Evaluator
+from agrl.learn import run_learn
+from agrl.modules import CellArchive, load_goal_model
+
+
+def _copy(run_dir, tmp_path):
+    target = tmp_path / "run"
+    shutil.copytree(run_dir, target)
+    return target
+
+
+def test_td3_learns_to_reach_goals_in_an_open_room(room_run, open_room, compose_config, tmp_path):
+    run_dir = _copy(room_run, tmp_path)
+    cfg = compose_config(
+        *open_room, "learn.env_steps=17280", "learn.updates_per_step=0.5", "learn.eval_every=8640"
+    )
+    result = run_learn(cfg, run_dir)
+    evaluator = Evaluator(cfg, load_goal_model(run_dir / "goal_model.pt"))
+
+    def random_actions():
+        return torch.rand(len(evaluator.targets), 2) * 2 - 1
+
+    random_policy = TensorDictModule(random_actions, in_keys=[], out_keys=["action"])
+    baseline, _ = evaluator(random_policy, 0)
+    assert result.success >= max(3 * baseline.success, baseline.success + 0.15)
+    assert result.final_distance_median < 0.7 * baseline.final_distance_median
+    rows = read_csv(run_dir / "metrics.csv")
+    assert [int(r["env_steps"]) for r in rows] == [8640, 17280]
+    assert json.loads((run_dir / "eval.json").read_text())["n_targets"] == 64
+    for figure in ("learning_curve.png", "trajectories.png"):
+        assert (run_dir / figure).stat().st_size > 10_000
+
+
+def test_resume_after_an_interruption_reproduces_the_uninterrupted_run(
+    room_run, open_room, compose_config, tmp_path, monkeypatch
+):
+    budget = [
+        *open_room,
+        "learn.env_steps=3840",
+        "learn.updates_per_step=0.1",
+        "learn.eval_every=960",
+        "learn.checkpoint_every=1920",
+        "learn.buffer_size=10000",
+    ]
+    straight = _copy(room_run, tmp_path / "a")
+    run_learn(compose_config(*budget), straight)
+
+    interrupted = _copy(room_run, tmp_path / "b")
+    original_save = learn_stage.Checkpointer.save
+
+    def save_then_die(self, state, buffer):
+        original_save(self, state, buffer)
+        raise KeyboardInterrupt  # killed right after the first checkpoint
+
+    monkeypatch.setattr(learn_stage.Checkpointer, "save", save_then_die)
+    with pytest.raises(KeyboardInterrupt):
+        run_learn(compose_config(*budget), interrupted)
+    monkeypatch.setattr(learn_stage.Checkpointer, "save", original_save)
+    run_learn(compose_config(*budget, "resume=true"), interrupted)
+
+    rows_a = read_csv(straight / "metrics.csv")
+    deterministic = [k for k in rows_a[0] if k not in ("seconds", "charts/SPS")]
+    rows_b = read_csv(interrupted / "metrics.csv")
+    assert len(rows_a) == len(rows_b) == 4
+    assert [[r[k] for k in deterministic] for r in rows_a] == [
+        [r[k] for k in deterministic] for r in rows_b
+    ]
+
+
+def test_evaluation_targets_are_fixed_held_out_valid_states(room_run, open_room, compose_config):
+    cfg = compose_config(*open_room)
+    goal_model = load_goal_model(room_run / "goal_model.pt")
+    first, second = Evaluator(cfg, goal_model), Evaluator(cfg, goal_model)
+    assert torch.equal(first.targets, second.targets)
+    assert first.base_env.is_valid_goal(first.targets).all()
+    archive = CellArchive.load(room_run / "archive").goals
+    assert not (first.targets[:, None] == archive[None]).all(-1).any()
+    assert torch.allclose(first.codes, goal_model.encode(first.targets))
