@@ -10,8 +10,10 @@ from __future__ import annotations
 import torch
 
 
-def _draw_device(generator: torch.Generator | None, device: torch.device) -> torch.device:
-    return device if generator is None else generator.device
+def _draw(sample, *args, generator: torch.Generator | None, device: torch.device, **kwargs):
+    """``sample(*args)`` drawn on the generator's device, then moved to ``device``."""
+    draw_on = device if generator is None else generator.device
+    return sample(*args, generator=generator, device=draw_on, **kwargs).to(device)
 
 
 def randn(
@@ -22,8 +24,7 @@ def randn(
     dtype: torch.dtype = torch.float32,
 ) -> torch.Tensor:
     """Standard normal draws of ``shape`` on ``device``."""
-    draw_on = _draw_device(generator, device)
-    return torch.randn(shape, generator=generator, device=draw_on, dtype=dtype).to(device)
+    return _draw(torch.randn, shape, generator=generator, device=device, dtype=dtype)
 
 
 def rand(
@@ -34,25 +35,19 @@ def rand(
     dtype: torch.dtype = torch.float32,
 ) -> torch.Tensor:
     """Uniform ``[0, 1)`` draws of ``shape`` on ``device``."""
-    draw_on = _draw_device(generator, device)
-    return torch.rand(shape, generator=generator, device=draw_on, dtype=dtype).to(device)
+    return _draw(torch.rand, shape, generator=generator, device=device, dtype=dtype)
 
 
 def randint(
-    high: int,
-    shape: tuple[int, ...],
-    *,
-    generator: torch.Generator | None,
-    device: torch.device,
+    high: int, shape: tuple[int, ...], *, generator: torch.Generator | None, device: torch.device
 ) -> torch.Tensor:
     """Uniform integers in ``[0, high)`` of ``shape`` on ``device``."""
-    draw_on = _draw_device(generator, device)
-    return torch.randint(high, shape, generator=generator, device=draw_on).to(device)
+    return _draw(torch.randint, high, shape, generator=generator, device=device)
 
 
 def randperm(n: int, *, generator: torch.Generator | None, device: torch.device) -> torch.Tensor:
     """A random permutation of ``range(n)`` on ``device``."""
-    return torch.randperm(n, generator=generator, device=_draw_device(generator, device)).to(device)
+    return _draw(torch.randperm, n, generator=generator, device=device)
 
 
 def generator_on(device: torch.device, generator: torch.Generator | None) -> torch.Generator | None:

@@ -1,7 +1,7 @@
 # Goal-conditioned TD3 (paper section IV-C) on TorchRL's TD3Loss, Collector and replay buffer.
-env_steps: 1500000             # training budget, all robots counted
+env_steps: 1200000             # training budget, all robots counted (about 18 min on 2 CPU cores)
 num_envs: 64                   # robots stepped in parallel by the collector
-start: fixed                   # fixed: every episode from the env's start pose | archive: from
+start: archive                 # fixed: every episode from the env's start pose | archive: from
                                # archived states (Go-Explore's free set_state); eval stays fixed
 warmup_frames: 64000           # uniform random actions before the policy acts
 updates_per_step: 0.05         # gradient steps per env step (the original: 20 per 200-step episode)
@@ -18,8 +18,8 @@ exploration_sigma: 0.3         # std of the Gaussian exploration noise at the st
 exploration_sigma_end: 0.1     # ... annealed linearly to this over the budget
 actor_hidden: [64, 64]         # the original's actor
 critic_hidden: [256, 256]      # the original's twin critics
-eval_every: 250000             # env steps between evaluations on the held-out targets
+eval_every: 200000             # env steps between evaluations on the held-out targets
 eval_targets: 200              # held-out targets from env.sample_valid_goals (never the archive)
 eval_seed: 20240101            # their fixed seed: every run evaluates on the same targets
 success_threshold: ${env.success_threshold}  # final distance counted as success
-checkpoint_every: 500000       # env steps between atomic checkpoints (resume=true continues)
+checkpoint_every: 400000       # env steps between atomic checkpoints (resume=true continues)
