@@ -192,6 +192,7 @@ def run_learn(cfg: DictConfig, run_dir: Path) -> EvalResult:
         total_frames=learn.env_steps,
         init_random_frames=learn.warmup_frames,
         reset_at_each_iter=True,
+        auto_register_policy_transforms=False,  # the policy keeps no recurrent state
     )
     evaluator = Evaluator(cfg, goal_model)
     progress = Progress(next_eval=learn.eval_every, next_checkpoint=learn.checkpoint_every)
