@@ -30,7 +30,7 @@ import matplotlib.pyplot as plt
 import torch
 from omegaconf import DictConfig
 from torchrl.collectors import Collector
-from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.data import HERReplayBuffer, LazyTensorStorage, TensorDictReplayBuffer
 from tqdm import tqdm
 
 from agrl.artifacts import write_csv, write_json
@@ -38,6 +38,7 @@ from agrl.discover import GOAL_MODEL_FILE
 from agrl.envs.plotting import save_figure, save_trajectories_png
 from agrl.evaluate import POLICY_GOAL, EvalResult, Evaluator, make_goal_env
 from agrl.explore import ARCHIVE_DIR
+from agrl.her import GoalRelabeler
 from agrl.modules import (
     CellArchive,
     TD3Update,
@@ -85,6 +86,24 @@ def _start_states(cfg: DictConfig, run_dir: Path, env: Any) -> None:
         raise ValueError(f"learn.start=archive is not supported by {type(env.base_env).__name__}")
     archive = CellArchive.load(run_dir / ARCHIVE_DIR)
     env.base_env.set_start_states(archive.env_states["state"])
+
+
+def _make_buffer(cfg: DictConfig, env: Any) -> TensorDictReplayBuffer:
+    """The replay buffer; with ``learn.her``, TorchRL's HER buffer relabelling goal features."""
+    learn = cfg.learn
+    storage = LazyTensorStorage(learn.buffer_size, device=cfg.device)
+    if not learn.her:
+        return TensorDictReplayBuffer(storage=storage, batch_size=learn.batch_size)
+    # Each robot's episode is one contiguous block: batches are extended robot-major.
+    return HERReplayBuffer(
+        GoalRelabeler(env),
+        her_ratio=learn.her_ratio,
+        strategy=learn.her_strategy,
+        goal_key="goal_state",
+        achieved_goal_key=("next", "achieved_goal"),
+        storage=storage,
+        batch_size=learn.batch_size,
+    )
 
 
 def _mean_losses(losses: list) -> dict[str, float]:
@@ -178,10 +197,7 @@ def run_learn(cfg: DictConfig, run_dir: Path) -> EvalResult:
         actor_lr=learn.actor_lr,
         critic_lr=learn.critic_lr,
     )
-    buffer = TensorDictReplayBuffer(
-        storage=LazyTensorStorage(learn.buffer_size, device=cfg.device),
-        batch_size=learn.batch_size,
-    )
+    buffer = _make_buffer(cfg, env)
     # One episode per robot per batch, every batch starting with a reset of all robots: the
     # batch boundaries are then exact checkpoint points.
     frames_per_batch = learn.num_envs * env.base_env.max_steps

@@ -85,3 +85,47 @@ def test_evaluation_targets_are_fixed_held_out_valid_states(room_run, open_room,
     archive = CellArchive.load(room_run / "archive").goals
     assert not (first.targets[:, None] == archive[None]).all(-1).any()
     assert torch.allclose(first.codes, goal_model.encode(first.targets))
+
+
+def test_her_relabelling_rederives_every_goal_input(room_run, open_room, compose_config):
+    from torchrl.data import HERReplayBuffer, LazyTensorStorage
+
+    from agrl.evaluate import make_goal_env
+    from agrl.her import GoalRelabeler
+
+    cfg = compose_config(*open_room)
+    env = make_goal_env(cfg, load_goal_model(room_run / "goal_model.pt"), 4, seed=0)
+    relabel = GoalRelabeler(env)
+    buffer = HERReplayBuffer(
+        relabel,
+        her_ratio=1.0,
+        goal_key="goal_state",
+        achieved_goal_key=("next", "achieved_goal"),
+        storage=LazyTensorStorage(1000),
+        batch_size=64,
+    )
+    buffer.extend(env.rollout(30, break_when_any_done=False).reshape(-1))
+    batch = buffer.sample()
+    model = relabel.goal.goal_model
+    decoded, _ = model.decode(batch["goal"])
+    assert torch.allclose(batch["goal_state"], decoded, atol=1e-4)
+    assert torch.equal(batch["goal"], batch["next", "goal"])
+    expected = relabel.goal.compute_reward(batch["next", "achieved_goal"], batch["goal"])
+    assert torch.allclose(batch["next", "reward"], expected)
+    frame = relabel.robot_frame.relative_goal(batch["state"], batch["goal_state"])
+    assert torch.allclose(batch["observation"][:, -2:], frame, atol=1e-6)
+
+
+def test_learning_with_her_runs_and_checkpoints(room_run, open_room, compose_config, tmp_path):
+    run_dir = _copy(room_run, tmp_path)
+    cfg = compose_config(
+        *open_room,
+        "learn.her=true",
+        "learn.env_steps=2880",
+        "learn.updates_per_step=0.05",
+        "learn.eval_every=2880",
+        "learn.checkpoint_every=1920",
+        "learn.buffer_size=10000",
+    )
+    result = run_learn(cfg, run_dir)
+    assert result.env_steps == 2880 and (run_dir / "checkpoints" / "last" / "state.pt").is_file()

@@ -1,0 +1,51 @@
+"""Hindsight relabelling for the goal-conditioned envs of agrl, on TorchRL's HERReplayBuffer.
+
+``HERReplayBuffer`` swaps a sampled transition's goal for a goal features vector achieved
+later in its episode and asks a reward function for the new reward. In agrl the policy sees
+several inputs derived from the goal (the code ``"goal"``, its standardised ``"policy_goal"``
+and, on the robot, the goal in the robot frame inside ``"observation"``), so the reward
+function here re-derives all of them from the swapped goal before computing the reward
+with the goal transform's own :meth:`~agrl.modules.GoalTransform.compute_reward`. The goal
+features are first encoded and decoded (``decode(encode(s))``), as the env would have
+produced them had it drawn that code.
+"""
+
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.envs import ObservationNorm, TransformedEnv
+
+from agrl.modules import GoalTransform, RobotFrameGoal
+
+
+class GoalRelabeler:
+    """The ``reward_fn`` of a ``HERReplayBuffer(goal_key="goal_state", ...)`` over ``env``.
+
+    Args:
+        env: the training env: its transforms hold the goal transform, the policy-goal
+            standardisation and (optionally) the robot-frame goal.
+    """
+
+    def __init__(self, env: TransformedEnv) -> None:
+        transforms = list(env.transform)
+        self.goal = next(t for t in transforms if isinstance(t, GoalTransform))
+        self.policy_goal = next(t for t in transforms if isinstance(t, ObservationNorm))
+        self.robot_frame = next((t for t in transforms if isinstance(t, RobotFrameGoal)), None)
+
+    @torch.no_grad()
+    def __call__(self, batch: TensorDictBase) -> torch.Tensor:
+        model = self.goal.goal_model
+        code = model.encode(batch.get("goal_state"))
+        goal_state, _ = model.decode(code)
+        policy_goal = self.policy_goal._apply_transform(code)
+        for prefix in ((), ("next",)):
+            batch.set_((*prefix, "goal"), code)
+            batch.set_((*prefix, "goal_state"), goal_state)
+            batch.set_((*prefix, self.policy_goal.out_keys[0]), policy_goal)
+            if self.robot_frame is not None:
+                observation = batch.get((*prefix, "observation")).clone()
+                pose = batch.get((*prefix, self.robot_frame.pose_key))
+                observation[..., -2:] = self.robot_frame.relative_goal(pose, goal_state)
+                batch.set_((*prefix, "observation"), observation)
+        return self.goal.compute_reward(batch.get(("next", "achieved_goal")), code)
