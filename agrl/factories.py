@@ -13,7 +13,14 @@ from agrl.envs import BatchedArmEnv, DiffDriveEnv
 
 ENV_CLASSES: dict[str, type[EnvBase]] = {"diffdrive": DiffDriveEnv, "arm": BatchedArmEnv}
 # Entries of an env config that describe the stages' use of the env, not the env itself.
-STAGE_KEYS = ("name", "cell", "uniform_states", "success_threshold", "robot_frame_goal")
+STAGE_KEYS = (
+    "name",
+    "cell",
+    "uniform_states",
+    "success_threshold",
+    "robot_frame_goal",
+    "train_start",
+)
 
 
 def plain(cfg: DictConfig | Mapping[str, Any]) -> dict[str, Any]:

@@ -48,6 +48,14 @@ def test_uniform_baseline_on_the_arm(tmp_path):
     assert archive["achieved_goal"].shape == (500, 7)
 
 
+def test_the_whole_pipeline_on_the_arm(tmp_path):
+    run_dir = tmp_path / "arm_run"
+    arm = ["env=arm_capsule", "env.max_steps=20", "explore.explore_steps=20"]
+    assert main(["run", f"run_dir={run_dir}", *TINY, *arm]) == 0
+    evaluation = json.loads((run_dir / "eval.json").read_text())
+    assert evaluation["n_targets"] == 16 and 0.0 <= evaluation["success"] <= 1.0
+
+
 def test_bad_command_lines_exit_2(tmp_path, capsys):
     assert main(["fly"]) == CONFIG_ERROR
     assert main(["explore", "env=mars", f"run_dir={tmp_path}"]) == CONFIG_ERROR

@@ -1,7 +1,7 @@
 # Goal-conditioned TD3 (paper section IV-C) on TorchRL's TD3Loss, Collector and replay buffer.
 env_steps: 1200000             # training budget, all robots counted (about 18 min on 2 CPU cores)
 num_envs: 64                   # robots stepped in parallel by the collector
-start: archive                 # fixed: every episode from the env's start pose | archive: from
+start: ${env.train_start}      # fixed: every episode from the env's start pose | archive: from
                                # archived states (Go-Explore's free set_state); eval stays fixed
 warmup_frames: 64000           # uniform random actions before the policy acts
 updates_per_step: 0.05         # gradient steps per env step (the original: 20 per 200-step episode)
