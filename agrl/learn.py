@@ -94,6 +94,13 @@ def _make_buffer(cfg: DictConfig, env: Any) -> TensorDictReplayBuffer:
     storage = LazyTensorStorage(learn.buffer_size, device=cfg.device)
     if not learn.her:
         return TensorDictReplayBuffer(storage=storage, batch_size=learn.batch_size)
+    if learn.buffer_size < learn.env_steps:
+        # TorchRL 0.15's HERReplayBuffer fails ("Boolean value of Tensor ... is ambiguous")
+        # on its first sample after the storage wraps around: refuse before hours of training.
+        raise ValueError(
+            f"learn.her=true needs learn.buffer_size >= learn.env_steps "
+            f"({learn.buffer_size} < {learn.env_steps}): HERReplayBuffer cannot wrap around"
+        )
     # Each robot's episode is one contiguous block: batches are extended robot-major.
     return HERReplayBuffer(
         GoalRelabeler(env),

@@ -129,3 +129,11 @@ def test_learning_with_her_runs_and_checkpoints(room_run, open_room, compose_con
     )
     result = run_learn(cfg, run_dir)
     assert result.env_steps == 2880 and (run_dir / "checkpoints" / "last" / "state.pt").is_file()
+
+
+def test_her_with_a_buffer_that_would_wrap_is_refused(
+    room_run, open_room, compose_config, tmp_path
+):
+    cfg = compose_config(*open_room, "learn.her=true", "learn.buffer_size=1000")
+    with pytest.raises(ValueError, match="buffer_size >= learn.env_steps"):
+        run_learn(cfg, _copy(room_run, tmp_path))

@@ -6,7 +6,7 @@ start: ${env.train_start}      # fixed: every episode from the env's start pose 
 warmup_frames: 64000           # uniform random actions before the policy acts
 updates_per_step: 0.05         # gradient steps per env step (the original: 20 per 200-step episode)
 batch_size: 1024               # transitions per gradient step
-buffer_size: 1000000           # replay capacity (transitions)
+buffer_size: 1500000           # replay capacity (transitions; >= env_steps for learn.her)
 her: false                     # hindsight relabelling (TorchRL's HERReplayBuffer; not in the paper)
 her_ratio: 0.8                 # share of each sampled batch whose goal is relabelled
 her_strategy: future           # future | final | episode | random
