@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import torch
+from tensordict.nn import TensorDictModule
 from torch import nn
 from torchrl.modules import MLP
+
+from agrl.modules.goal_model import RECON_LOC_KEY, RECON_LOG_VAR_KEY
 
 #: Activation names accepted in configs (elementwise, no required arguments).
 ACTIVATIONS: dict[str, type[nn.Module]] = {
@@ -103,3 +107,31 @@ class GaussianMLP(nn.Module):
         if self.log_var_clamp is not None:
             log_var = soft_clamp(log_var, *self.log_var_clamp)
         return mean, log_var
+
+
+def gaussian_decoder(
+    code_features: int,
+    goal_dim: int,
+    hidden_sizes: Sequence[int],
+    activation: str,
+    log_var_clamp: Sequence[float] | None,
+    in_key: str,
+) -> TensorDictModule:
+    """The decoder q(s | code) of the VAE and the VQ-VAE: the encoder's hidden sizes
+    reversed, a mean and a log-variance head, writing ``recon_loc`` and ``recon_log_var``."""
+    return TensorDictModule(
+        GaussianMLP(code_features, goal_dim, tuple(hidden_sizes)[::-1], activation, log_var_clamp),
+        in_keys=[in_key],
+        out_keys=[RECON_LOC_KEY, RECON_LOG_VAR_KEY],
+    )
+
+
+def network_config(model: Any) -> dict[str, Any]:
+    """The constructor options the VAE and the VQ-VAE share, for saving."""
+    clamp = model.decoder_log_var_clamp
+    return {
+        "hidden_sizes": list(model.hidden_sizes),
+        "activation": model.activation,
+        "decoder_log_var_clamp": None if clamp is None else list(clamp),
+        "normalize": model.normalizer.enabled,
+    }

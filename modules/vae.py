@@ -12,11 +12,15 @@ from torch import nn
 from torchrl.data import Unbounded
 
 from agrl.modules import _rng
-from agrl.modules.gaussian_mlp import GaussianMLP, check_clamp, check_hidden_sizes
+from agrl.modules.gaussian_mlp import (
+    GaussianMLP,
+    check_clamp,
+    check_hidden_sizes,
+    gaussian_decoder,
+    network_config,
+)
 from agrl.modules.goal_model import (
     NORMALIZED_GOAL_KEY,
-    RECON_LOC_KEY,
-    RECON_LOG_VAR_KEY,
     GoalModel,
     check_positive_int,
 )
@@ -124,16 +128,13 @@ class GaussianVAE(GoalModel):
         self.sampler = TensorDictModule(
             GaussianSampler(), in_keys=[Z_LOC_KEY, Z_LOG_VAR_KEY], out_keys=[Z_KEY]
         )
-        self.decoder = TensorDictModule(
-            GaussianMLP(
-                latent_dim,
-                goal_dim,
-                self.hidden_sizes[::-1],
-                activation,
-                log_var_clamp=self.decoder_log_var_clamp,
-            ),
-            in_keys=[Z_KEY],
-            out_keys=[RECON_LOC_KEY, RECON_LOG_VAR_KEY],
+        self.decoder = gaussian_decoder(
+            latent_dim,
+            goal_dim,
+            self.hidden_sizes,
+            activation,
+            self.decoder_log_var_clamp,
+            in_key=Z_KEY,
         )
 
     @property
@@ -141,12 +142,7 @@ class GaussianVAE(GoalModel):
         return {
             "goal_dim": self.goal_dim,
             "latent_dim": self.latent_dim,
-            "hidden_sizes": list(self.hidden_sizes),
-            "activation": self.activation,
-            "decoder_log_var_clamp": (
-                None if self.decoder_log_var_clamp is None else list(self.decoder_log_var_clamp)
-            ),
-            "normalize": self.normalizer.enabled,
+            **network_config(self),
         }
 
     @property

@@ -21,11 +21,15 @@ from torch import nn
 from torchrl.data import OneHot
 
 from agrl.modules import _rng
-from agrl.modules.gaussian_mlp import GaussianMLP, build_mlp, check_clamp, check_hidden_sizes
+from agrl.modules.gaussian_mlp import (
+    build_mlp,
+    check_clamp,
+    check_hidden_sizes,
+    gaussian_decoder,
+    network_config,
+)
 from agrl.modules.goal_model import (
     NORMALIZED_GOAL_KEY,
-    RECON_LOC_KEY,
-    RECON_LOG_VAR_KEY,
     GoalModel,
     check_positive_int,
 )
@@ -140,16 +144,13 @@ class VQVAE(GoalModel):
             in_keys=[Z_E_KEY],
             out_keys=[CODE_KEY, Z_Q_KEY],
         )
-        self.decoder = TensorDictModule(
-            GaussianMLP(
-                embedding_dim,
-                goal_dim,
-                self.hidden_sizes[::-1],
-                activation,
-                log_var_clamp=self.decoder_log_var_clamp,
-            ),
-            in_keys=[Z_Q_KEY],
-            out_keys=[RECON_LOC_KEY, RECON_LOG_VAR_KEY],
+        self.decoder = gaussian_decoder(
+            embedding_dim,
+            goal_dim,
+            self.hidden_sizes,
+            activation,
+            self.decoder_log_var_clamp,
+            in_key=Z_Q_KEY,
         )
 
     @property
@@ -158,12 +159,7 @@ class VQVAE(GoalModel):
             "goal_dim": self.goal_dim,
             "num_codes": self.num_codes,
             "embedding_dim": self.embedding_dim,
-            "hidden_sizes": list(self.hidden_sizes),
-            "activation": self.activation,
-            "decoder_log_var_clamp": (
-                None if self.decoder_log_var_clamp is None else list(self.decoder_log_var_clamp)
-            ),
-            "normalize": self.normalizer.enabled,
+            **network_config(self),
         }
 
     @property
