@@ -7,6 +7,7 @@ import csv
 import io
 import json
 import os
+import shutil
 import tempfile
 from collections.abc import Iterable, Sequence
 from pathlib import Path
@@ -53,3 +54,38 @@ def read_csv(path: str | Path) -> list[dict[str, str]]:
 def write_config(run_dir: str | Path, cfg: DictConfig) -> Path:
     """The run's resolved config as ``config.yaml``."""
     return write_text(Path(run_dir) / "config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
+
+
+def replace_path(tmp: str | Path, path: str | Path) -> Path:
+    """Moves the finished file or folder ``tmp`` to ``path``, replacing what was there.
+
+    ``tmp`` must be in the same folder as ``path`` (a rename, not a copy); at every instant
+    ``path`` is either the old complete version or the new one.
+    """
+    tmp, path = Path(tmp), Path(path)
+    if tmp.is_dir() and path.exists():
+        old = path.with_name(f".{path.name}.old")
+        shutil.rmtree(old, ignore_errors=True)
+        os.replace(path, old)
+        os.replace(tmp, path)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        os.replace(tmp, path)
+    return path
+
+
+def copy_atomic(source: str | Path, path: str | Path) -> Path:
+    """Copies the file or folder ``source`` to ``path`` atomically (see :func:`replace_path`)."""
+    source, path = Path(source), Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}."))
+    try:
+        if source.is_dir():
+            staged = tmp / "copy"
+            shutil.copytree(source, staged)
+        else:
+            staged = shutil.copy2(source, tmp / "copy")
+        replace_path(staged, path)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return path

@@ -3,60 +3,43 @@
 Stages: ``explore``, ``discover``, ``learn``, ``run`` (all of them in order). Each takes Hydra
 overrides of ``agrl/conf`` (``env=arm_capsule``, ``explore.env_steps=200000``, ``seed=3``,
 ``run_dir=PATH``, ``-m`` for a multirun sweep); ``agrl <stage> --help`` lists the config.
+``agrl recipe NAME [overrides]`` runs one of the paper's experiments (``recipes/NAME.yaml``:
+its configurations x seeds as a Hydra multirun).
 ``agrl report RUNS_DIR... [--out DIR] [--group-by KEY ...]`` compares finished runs.
 """
 
 from __future__ import annotations
 
-import dataclasses
+import importlib.resources
 import sys
-import time
-from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 import hydra
+import torch
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
 from agrl.artifacts import write_config
-from agrl.discover import run_discover
-from agrl.explore import run_explore
-from agrl.learn import run_learn
+from agrl.pipeline import STAGES as PIPELINE_STAGES
+from agrl.pipeline import Pipeline, summary_table
 from agrl.report import main_report
 
-Stage = Callable[[DictConfig, Path], Any]
-PIPELINE: dict[str, Stage] = {
-    "explore": run_explore,
-    "discover": run_discover,
-    "learn": run_learn,
-}
-STAGES = (*PIPELINE, "run", "report")
+STAGES = (*PIPELINE_STAGES, "run", "recipe", "report")
+RECIPES_DIR = Path(importlib.resources.files("agrl.recipes"))
 USAGE = f"usage: agrl {{{'|'.join(STAGES)}}} [hydra overrides]   (agrl STAGE --help: the config)"
 CONFIG_ERROR = 2  # exit status of a bad command line or config, as argparse uses
-
-
-def _summary(name: str, result: Any) -> str:
-    if dataclasses.is_dataclass(result):
-        result = dataclasses.asdict(result)
-    items = ", ".join(
-        f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in result.items()
-    )
-    return f"[{name}] {items}"
 
 
 def _run(stage: str, cfg: DictConfig) -> None:
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
+    if cfg.threads:
+        torch.set_num_threads(cfg.threads)
     write_config(run_dir, cfg)
-    names = list(PIPELINE) if stage == "run" else [stage]
-    lines = []
-    for name in names:
-        start = time.perf_counter()
-        result = PIPELINE[name](cfg, run_dir)
-        lines.append(_summary(name, result) + f" ({time.perf_counter() - start:.1f} s)")
+    names = list(PIPELINE_STAGES) if stage == "run" else [stage]
+    outcomes = Pipeline(cfg, run_dir).run(names)
     print(f"run directory: {run_dir}")
-    print("\n".join(lines))
+    print(summary_table(outcomes))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -71,6 +54,15 @@ def main(argv: list[str] | None = None) -> int:
     if stage not in STAGES:
         print(f"agrl: unknown stage {stage!r}\n{USAGE}", file=sys.stderr)
         return CONFIG_ERROR
+    if stage == "recipe":
+        recipes = sorted(p.stem for p in RECIPES_DIR.glob("*.yaml"))
+        if not overrides or overrides[0] not in recipes:
+            given = repr(overrides[0]) if overrides else "no recipe"
+            print(f"agrl recipe: {given}: expected one of {recipes}", file=sys.stderr)
+            return CONFIG_ERROR
+        name, overrides = overrides[0], overrides[1:]
+        stage = "run"
+        overrides = ["--config-dir", str(RECIPES_DIR), "--config-name", name, *overrides]
     started = False
 
     def task(cfg: DictConfig) -> None:

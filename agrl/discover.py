@@ -15,12 +15,14 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import torch
 from omegaconf import DictConfig
+from torchrl.record.loggers import Logger
 from tqdm import tqdm
 
 from agrl.artifacts import write_csv, write_json
 from agrl.envs.plotting import save_figure
 from agrl.explore import ARCHIVE_DIR
 from agrl.factories import make_env, plain
+from agrl.loggers import log_figures, log_metrics
 from agrl.modules import (
     CellArchive,
     EpochMetrics,
@@ -34,6 +36,8 @@ from agrl.modules import (
 
 GOAL_MODEL_FILE = "goal_model.pt"
 FIGURE = "goal_space.png"
+METRICS_JSON = "discover.json"
+HISTORY_CSV = "discover.csv"
 PRIOR_SAMPLES = 10_000
 
 
@@ -92,8 +96,9 @@ def _figure(path: Path, env, model: GoalModel, goals: torch.Tensor, history, dec
     save_figure(fig, path)
 
 
-def run_discover(cfg: DictConfig, run_dir: Path) -> GoalModelMetrics:
-    """Fits ``cfg.goal_space`` on ``run_dir/archive`` and writes the stage's artifacts."""
+def run_discover(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> GoalModelMetrics:
+    """Fits ``cfg.goal_space`` on ``run_dir/archive``, writes the stage's artifacts (streams
+    the loss terms to ``logger``)."""
     start = time.perf_counter()
     goals = CellArchive.load(run_dir / ARCHIVE_DIR).goals.to(cfg.device)
     if len(goals) == 0:
@@ -116,6 +121,8 @@ def run_discover(cfg: DictConfig, run_dir: Path) -> GoalModelMetrics:
         bar.update(1)
         extra = {k: f"{v:.3g}" for k, v in metrics.extra.items()}
         bar.set_postfix(loss=f"{metrics.loss:.4g}", **extra)
+        terms = {f"discover/{k}": v for k, v in {"loss": metrics.loss, **metrics.terms}.items()}
+        log_metrics(logger, terms, step=metrics.epoch)
 
     with bar:
         fit_goal_model(model, loss, goals, **train, generator=_generator(cfg), callback=on_epoch)
@@ -125,17 +132,20 @@ def run_discover(cfg: DictConfig, run_dir: Path) -> GoalModelMetrics:
     metrics = goal_model_metrics(
         model, env, goals, n_samples=PRIOR_SAMPLES, generator=_generator(cfg, 1)
     )
+    quality = {f"discover/{k}": v for k, v in dataclasses.asdict(metrics).items()}
+    log_metrics(logger, quality, step=len(history))
     with torch.no_grad():
         decoded, _ = model.decode(model.sample_prior(2000, _generator(cfg, 2)))
     write_csv(
-        run_dir / "discover.csv",
+        run_dir / HISTORY_CSV,
         ("epoch", "loss", *(history[0].terms if history else ())),
         [(m.epoch, m.loss, *m.terms.values()) for m in history],
     )
     write_json(
-        run_dir / "discover.json",
+        run_dir / METRICS_JSON,
         {**dataclasses.asdict(metrics), "kind": model.kind, "seconds": time.perf_counter() - start},
     )
     _figure(run_dir / FIGURE, env, model, goals, history, decoded)
+    log_figures(logger, [run_dir / FIGURE])
     env.close()
     return metrics

@@ -57,7 +57,8 @@ def make_goal_env(
     """The env of ``cfg`` with the goal transform of ``cfg.reward`` over ``goal_model`` (and,
     when ``env.robot_frame_goal``, the decoded goal in the robot frame in the observation)."""
     env = make_env(cfg.env, num_envs, cfg.device, seed=seed)
-    transforms = [GoalTransform(goal_model, cfg.reward, seed=seed), _policy_goal(goal_model)]
+    goals = GoalTransform(goal_model, cfg.reward, seed=seed, sigma2=cfg.reward_sigma2)
+    transforms = [goals, _policy_goal(goal_model)]
     if cfg.env.get("robot_frame_goal", False):
         transforms.append(RobotFrameGoal())
     return TransformedEnv(env, Compose(*transforms))

@@ -14,11 +14,13 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import torch
 from omegaconf import DictConfig
+from torchrl.record.loggers import Logger
 from tqdm import tqdm
 
 from agrl.artifacts import write_csv
 from agrl.envs.plotting import save_figure
 from agrl.factories import make_env
+from agrl.loggers import log_figures, log_metrics
 from agrl.modules import (
     CellArchive,
     GoExploreCollector,
@@ -44,7 +46,9 @@ class ExploreResult:
     seconds: float
 
 
-def _go_explore(cfg: DictConfig, env, archive: CellArchive) -> list[tuple[int, int, float]]:
+def _go_explore(
+    cfg: DictConfig, env, archive: CellArchive, logger: Logger | None
+) -> list[tuple[int, int, float]]:
     explore = cfg.explore
     collector = GoExploreCollector(
         env,
@@ -62,6 +66,8 @@ def _go_explore(cfg: DictConfig, env, archive: CellArchive) -> list[tuple[int, i
         for _ in collector:
             coverage = measure_coverage(env, archive.goals).coverage
             rows.append((collector.frames, len(archive), coverage))
+            metrics = {"explore/coverage": coverage, "explore/cells": len(archive)}
+            log_metrics(logger, metrics, step=collector.frames)
             bar.update(collector.frames - bar.n)
             bar.set_postfix(cells=len(archive), coverage=f"{coverage:.3f}")
     collector.shutdown(close_env=False)
@@ -87,8 +93,8 @@ def _figure(path: Path, env, archive: CellArchive, rows: list, title: str) -> No
     save_figure(fig, path)
 
 
-def run_explore(cfg: DictConfig, run_dir: Path) -> ExploreResult:
-    """Runs the exploration stage of ``cfg`` into ``run_dir``."""
+def run_explore(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> ExploreResult:
+    """Runs the exploration stage of ``cfg`` into ``run_dir`` (streams to ``logger``)."""
     start = time.perf_counter()
     explore = cfg.explore
     env = make_env(cfg.env, explore.num_envs, cfg.device, seed=cfg.seed)
@@ -100,13 +106,14 @@ def run_explore(cfg: DictConfig, run_dir: Path) -> ExploreResult:
         title = "uniform sampling (AGRL-)"
     elif explore.kind == "go_explore":
         archive = CellArchive(rule)
-        rows = _go_explore(cfg, env, archive)
+        rows = _go_explore(cfg, env, archive, logger)
         title = "random walk" if explore.selection == "start" else "Go-Explore"
     else:
         raise ValueError(f"explore.kind={explore.kind!r}: expected 'go_explore' or 'uniform'")
     archive.save(run_dir / ARCHIVE_DIR)
     write_csv(run_dir / COVERAGE_CSV, ("env_steps", "cells", "coverage"), rows)
     _figure(run_dir / FIGURE, env, archive, rows, title)
+    log_figures(logger, [run_dir / FIGURE])
     final = measure_coverage(env, archive.goals)
     env.close()
     return ExploreResult(

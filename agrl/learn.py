@@ -20,7 +20,6 @@ Writes ``metrics.csv``, ``eval.json``, ``learning_curve.png``, ``trajectories.pn
 from __future__ import annotations
 
 import dataclasses
-import os
 import shutil
 import time
 from pathlib import Path
@@ -31,14 +30,16 @@ import torch
 from omegaconf import DictConfig
 from torchrl.collectors import Collector
 from torchrl.data import HERReplayBuffer, LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.record.loggers import Logger
 from tqdm import tqdm
 
-from agrl.artifacts import write_csv, write_json
+from agrl.artifacts import replace_path, write_csv, write_json
 from agrl.discover import GOAL_MODEL_FILE
 from agrl.envs.plotting import save_figure, save_trajectories_png
 from agrl.evaluate import POLICY_GOAL, EvalResult, Evaluator, make_goal_env
 from agrl.explore import ARCHIVE_DIR
 from agrl.her import GoalRelabeler
+from agrl.loggers import log_figures, log_metrics
 from agrl.modules import (
     CellArchive,
     TD3Update,
@@ -49,6 +50,9 @@ from agrl.modules import (
 
 CHECKPOINT_DIR = "checkpoints"
 METRICS_CSV = "metrics.csv"
+EVAL_JSON = "eval.json"
+CURVE_FIGURE = "learning_curve.png"
+TRAJECTORY_FIGURE = "trajectories.png"
 METRIC_NAMES = (
     "env_steps",
     "updates",
@@ -155,20 +159,16 @@ class Checkpointer:
         tmp.mkdir(parents=True)
         buffer.dumps(tmp / "replay_buffer")
         torch.save(state, tmp / "state.pt")
-        old = self.path.with_name(".last.old")
-        shutil.rmtree(old, ignore_errors=True)
-        if self.path.exists():
-            os.replace(self.path, old)
-        os.replace(tmp, self.path)
-        shutil.rmtree(old, ignore_errors=True)
+        replace_path(tmp, self.path)
 
     def load(self, buffer: TensorDictReplayBuffer) -> dict[str, Any]:
         buffer.loads(self.path / "replay_buffer")
         return torch.load(self.path / "state.pt", weights_only=False)
 
 
-def run_learn(cfg: DictConfig, run_dir: Path) -> EvalResult:
-    """Trains and evaluates the policy of ``cfg`` on ``run_dir/goal_model.pt``."""
+def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> EvalResult:
+    """Trains and evaluates the policy of ``cfg`` on ``run_dir/goal_model.pt`` (streams the
+    ``train/...``, ``eval/...`` and ``charts/SPS`` metrics to ``logger``)."""
     learn = cfg.learn
     goal_model = load_goal_model(run_dir / GOAL_MODEL_FILE, device=cfg.device)
     torch.manual_seed(cfg.seed)
@@ -247,10 +247,11 @@ def run_learn(cfg: DictConfig, run_dir: Path) -> EvalResult:
         row = {"env_steps": frames, "updates": progress.updates, "seconds": progress.seconds}
         row.update({**result.as_metrics(), **train, "charts/SPS": sps})
         progress.rows.append(row)
+        log_metrics(logger, result.as_metrics(), step=frames)
         table = [[r.get(k, "") for k in METRIC_NAMES] for r in progress.rows]
         write_csv(run_dir / METRICS_CSV, METRIC_NAMES, table)
         save_trajectories_png(
-            run_dir / "trajectories.png",
+            run_dir / TRAJECTORY_FIGURE,
             evaluator.base_env,
             rollout["next", "achieved_goal"][:16],
             goals=evaluator.targets[:16],
@@ -275,6 +276,7 @@ def run_learn(cfg: DictConfig, run_dir: Path) -> EvalResult:
             train.update(_mean_losses(losses))
         elapsed = time.perf_counter() - tic
         progress.seconds += elapsed
+        log_metrics(logger, {**train, "charts/SPS": batch.numel() / elapsed}, step=progress.frames)
         if progress.frames >= progress.next_eval or progress.frames >= learn.env_steps:
             result = evaluate(progress.frames, train, batch.numel() / elapsed)
             progress.next_eval += learn.eval_every
@@ -290,7 +292,8 @@ def run_learn(cfg: DictConfig, run_dir: Path) -> EvalResult:
     collector.shutdown()
     if result is None:
         raise ValueError("learn.env_steps is smaller than one batch: nothing was trained")
-    write_json(run_dir / "eval.json", dataclasses.asdict(result))
+    write_json(run_dir / EVAL_JSON, dataclasses.asdict(result))
     title = f"{cfg.goal_space.kind} goals, {cfg.reward} reward"
-    _learning_curve(run_dir / "learning_curve.png", progress.rows, title)
+    _learning_curve(run_dir / CURVE_FIGURE, progress.rows, title)
+    log_figures(logger, [run_dir / CURVE_FIGURE, run_dir / TRAJECTORY_FIGURE])
     return result

@@ -55,10 +55,23 @@ BAD_INPUT = 2  # exit status of unusable input, as argparse and the other stages
 CONFIG_FILE = "config.yaml"
 METRICS_FILE = "metrics.csv"
 # Keys that tell replicates apart without changing the experiment.
-IGNORED_KEYS = ("seed", "run_dir", "resume", "device")
+# Keys that say where or how a run ran, not what it computes.
+IGNORED_KEYS = (
+    "seed",
+    "run_dir",
+    "resume",
+    "device",
+    "threads",
+    "cache",
+    "cache_dir",
+    "logger.backend",
+    "logger.project",
+    "logger.offline",
+)
 # Keys that name what the paper compares; a label uses them first, so that it stays short
 # even when one choice changes many derived keys (e.g. a different env group).
 LABEL_KEYS = (
+    "label",
     "env.name",
     "env.map",
     "explore.kind",

@@ -4,15 +4,25 @@ defaults:
   - explore: go_explore        # go_explore | random_walk | uniform
   - goal_space: vae            # vae | vqvae | joint
   - learn: td3
+  - logger: csv                # csv | wandb | none (metric streams; metrics.csv is always written)
   - _self_
   # Per-robot settings of the original code (e.g. the arm's 1-D latent), when they exist.
   - optional tuning: ${env}_${goal_space}
 
 reward: mse                    # mse: -||s - mu_s(z)||^2 (paper eq. 7) | log: log q(s|z) (eq. 6)
+                               # | exp: exp(-||s - mu_s(z)|| / reward_sigma2) (the original code's)
+reward_sigma2: 100.0           # temperature of the exp reward, goal-feature units
+recipe: adhoc                  # the experiment this run belongs to (recipes set it; wandb group)
+label: ${env.name}-${explore.kind}-${goal_space.kind}-${reward}  # the configuration's name
 seed: 0                        # seeds every generator of every stage
 device: cpu                    # cpu | cuda | cuda:N
+threads: null                  # torch CPU threads (null: torch's default, every core)
 run_dir: runs/${now:%Y-%m-%d_%H-%M-%S}  # the run directory (artifacts, figures, config.yaml)
-resume: false                  # continue a killed run in run_dir from its last checkpoint
+resume: false                  # continue a killed run in run_dir: finished stages are skipped,
+                               # learning goes on from its last checkpoint
+cache: true                    # reuse a stage whose config and inputs are unchanged (from
+                               # run_dir, else from cache_dir); false: always recompute
+cache_dir: ${oc.env:AGRL_CACHE_DIR,runs/cache}  # outputs of finished stages, by stage key
 
 hydra:
   run:

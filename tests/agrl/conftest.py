@@ -23,6 +23,29 @@ OPEN_ROOM = [
 ]
 
 
+# A whole pipeline in seconds: two learning batches, evaluated and checkpointed after each.
+TINY_PIPELINE = [
+    "explore.env_steps=6400",
+    "explore.num_envs=32",
+    "explore.explore_steps=40",
+    "env.max_steps=40",
+    "goal_space.train.epochs=10",
+    "learn.env_steps=1280",
+    "learn.num_envs=16",
+    "learn.warmup_frames=640",
+    "learn.eval_every=640",
+    "learn.checkpoint_every=640",
+    "learn.eval_targets=16",
+    "learn.batch_size=64",
+]
+
+
+@pytest.fixture(scope="session")
+def tiny() -> list[str]:
+    """Overrides of a pipeline of a few seconds on `dots`."""
+    return list(TINY_PIPELINE)
+
+
 def _compose(*overrides: str) -> DictConfig:
     with initialize_config_module("agrl.conf", version_base=None):
         return compose("config", overrides=list(overrides))

@@ -1,0 +1,2 @@
+# No metric stream (metrics.csv and the figures are still written).
+backend: none

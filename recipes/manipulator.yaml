@@ -1,0 +1,22 @@
+# The paper's Fig. 7: AGRL, AGRL- and joint-space TD3 on the 7-DOF arm in its capsule.
+#   agrl recipe manipulator [overrides]      then: agrl report multirun/manipulator
+defaults:
+  - config                     # agrl's main config (agrl/conf/config.yaml)
+  - override env: arm_capsule
+  - override hydra/launcher: joblib
+  - _self_
+
+recipe: manipulator
+threads: 1                     # one core per job: the jobs run side by side
+
+hydra:
+  mode: MULTIRUN
+  sweep:
+    dir: multirun/${recipe}    # no timestamp: re-running the recipe reuses finished stages
+    subdir: ${label}/seed${seed}
+  launcher:
+    n_jobs: 2                  # local processes at once (the cores of a 2-core machine)
+  sweeper:
+    params:
+      +configuration: agrl,agrl_minus,joint_space
+      seed: range(0,3)

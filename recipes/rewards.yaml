@@ -1,0 +1,24 @@
+# The paper's Fig. 9: the -MSE reward (eq. 7) against the decoder log-likelihood (eq. 6)
+# on `dots`, with AGRL's Go-Explore archive and VAE.
+#   agrl recipe rewards [overrides]
+defaults:
+  - config
+  - override env: diffdrive_dots
+  - override hydra/launcher: joblib
+  - _self_
+
+recipe: rewards
+label: AGRL ${reward}
+threads: 1
+
+hydra:
+  mode: MULTIRUN
+  sweep:
+    dir: multirun/${recipe}
+    subdir: ${reward}/seed${seed}
+  launcher:
+    n_jobs: 2
+  sweeper:
+    params:
+      reward: mse,log
+      seed: range(0,3)

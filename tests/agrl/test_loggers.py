@@ -1,0 +1,40 @@
+"""The metric streams: TorchRL's CSVLogger by default, WandbLogger offline."""
+
+import pytest
+
+from agrl.cli import CONFIG_ERROR, main
+
+
+def test_the_csv_logger_streams_the_fixed_metric_names(tmp_path, tiny):
+    assert main(["run", f"run_dir={tmp_path}", *tiny]) == 0
+    scalars = tmp_path / "logs" / "scalars"
+    # Step = env steps; the first batch is warm-up only (no updates, no losses).
+    steps = {"train/reward": [640, 1280], "charts/SPS": [640, 1280], "eval/success": [640, 1280]}
+    steps["train/loss_qvalue"] = [1280]
+    for name, expected in steps.items():
+        rows = (scalars / f"{name}.csv").read_text().splitlines()
+        assert [int(r.split(",")[0]) for r in rows] == expected, name
+    assert (scalars / "explore" / "coverage.csv").is_file()
+    assert (scalars / "discover" / "feasibility.csv").is_file()
+
+
+def test_wandb_runs_offline_without_a_key(tmp_path, tiny, monkeypatch):
+    monkeypatch.delenv("WANDB_API_KEY", raising=False)
+    monkeypatch.setenv("NETRC", str(tmp_path / "no_netrc"))
+    monkeypatch.setenv("WANDB_MODE", "offline")  # restored after the test (TorchRL sets it)
+    run_dir = tmp_path / "run"
+    overrides = ["logger=wandb", "recipe=test", "label=tiny"]
+    assert main(["run", f"run_dir={run_dir}", *tiny, *overrides]) == 0
+    (offline_run,) = (run_dir / "wandb").glob("offline-run-*")
+    (records,) = offline_run.glob("run-*.wandb")  # what `wandb sync` uploads
+    data = records.read_bytes()
+    for expected in (b"tiny-seed0", b"test/tiny", b"eval/success", b"train/loss_actor"):
+        assert expected in data  # run name, group (recipe/label), metrics
+    images = {p.name.rsplit("_", 2)[0] for p in offline_run.rglob("*.png")}
+    assert images == {"exploration", "goal_space", "learning_curve", "trajectories"}
+
+
+@pytest.mark.parametrize("backend", ["tensorboard"])
+def test_an_unknown_logger_is_a_clear_error(tmp_path, backend, capsys):
+    assert main(["run", f"run_dir={tmp_path}", f"logger.backend={backend}"]) == CONFIG_ERROR
+    assert "logger.backend='tensorboard'" in capsys.readouterr().err

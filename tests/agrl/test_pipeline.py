@@ -1,0 +1,93 @@
+import dataclasses
+import json
+import re
+
+import pytest
+
+from agrl import learn as learn_stage
+from agrl.artifacts import read_csv
+from agrl.cli import CONFIG_ERROR, main
+from agrl.pipeline import STAGES, Pipeline
+
+
+def _statuses(output: str) -> dict[str, str]:
+    """Stage -> status, from the summary table printed by ``agrl run``."""
+    return dict(re.findall(r"^(explore|discover|learn)\s+(ran|cached|done)\b", output, re.M))
+
+
+def test_a_second_run_reuses_exploration_and_discovery(tmp_path, capsys, tiny):
+    assert main(["run", f"run_dir={tmp_path / 'mse'}", *tiny]) == 0
+    assert _statuses(capsys.readouterr().out) == {
+        "explore": "ran",
+        "discover": "ran",
+        "learn": "ran",
+    }
+    assert main(["run", f"run_dir={tmp_path / 'log'}", *tiny, "reward=log"]) == 0
+    out = capsys.readouterr().out
+    assert _statuses(out) == {"explore": "cached", "discover": "cached", "learn": "ran"}
+    assert "explore   cached" in out and "cells=" in out  # the cached result is shown too
+    for name in ("archive/agrl_archive.json", "goal_model.pt", "exploration.png"):
+        assert (tmp_path / "mse" / name).read_bytes() == (tmp_path / "log" / name).read_bytes()
+    # In the same run directory, a finished stage is not even copied again.
+    assert main(["run", f"run_dir={tmp_path / 'log'}", *tiny, "reward=log"]) == 0
+    assert set(_statuses(capsys.readouterr().out).values()) == {"done"}
+
+
+def test_a_changed_input_invalidates_the_stages_after_it(tmp_path, compose_config, tiny):
+    first = Pipeline(compose_config(*tiny), tmp_path)
+    first.run(["explore", "discover"])
+    keys = {name: first.key(name) for name in ("explore", "discover", "learn")}
+    other_goal_space = Pipeline(compose_config(*tiny, "goal_space.model.latent_dim=3"), tmp_path)
+    assert other_goal_space.key("explore") == keys["explore"]
+    assert other_goal_space.key("discover") != keys["discover"]
+    learn_only = Pipeline(compose_config(*tiny, "env.success_threshold=5"), tmp_path)
+    assert learn_only.key("explore") == keys["explore"]  # read by learning alone
+    assert learn_only.key("learn") != keys["learn"]
+    # A new exploration changes the key of everything downstream.
+    outcome = Pipeline(compose_config(*tiny, "seed=1"), tmp_path).run(["explore"])[0]
+    assert outcome.status == "ran"
+    assert first.key("discover") != keys["discover"]
+
+
+def test_a_killed_run_resumes_to_the_uninterrupted_numbers(tmp_path, monkeypatch, capsys, tiny):
+    assert main(["run", f"run_dir={tmp_path / 'whole'}", *tiny]) == 0
+    killed = tmp_path / "killed"
+    original_save = learn_stage.Checkpointer.save
+
+    def save_then_die(self, state, buffer):
+        original_save(self, state, buffer)
+        raise KeyboardInterrupt  # killed right after the first checkpoint
+
+    monkeypatch.setattr(learn_stage.Checkpointer, "save", save_then_die)
+    with pytest.raises(KeyboardInterrupt):
+        main(["run", f"run_dir={killed}", *tiny, "cache=false"])
+    monkeypatch.setattr(learn_stage.Checkpointer, "save", original_save)
+    assert not (killed / "eval.json").exists()
+    capsys.readouterr()
+    assert main(["run", f"run_dir={killed}", *tiny, "cache=false", "resume=true"]) == 0
+    assert _statuses(capsys.readouterr().out) == {
+        "explore": "done",
+        "discover": "done",
+        "learn": "ran",
+    }
+    whole, resumed = (read_csv(d / "metrics.csv") for d in (tmp_path / "whole", killed))
+    timing = ("seconds", "charts/SPS")
+    assert len(whole) == 2
+    assert [{k: v for k, v in r.items() if k not in timing} for r in resumed] == [
+        {k: v for k, v in r.items() if k not in timing} for r in whole
+    ]
+    eval_json = (tmp_path / "whole" / "eval.json").read_text()
+    assert json.loads((killed / "eval.json").read_text()) == json.loads(eval_json)
+
+
+def test_resuming_with_other_overrides_is_a_clear_error(tmp_path, monkeypatch, capsys, tiny):
+    def killed_while_learning(cfg, run_dir, logger):
+        raise KeyboardInterrupt
+
+    learn = dataclasses.replace(STAGES["learn"], run=killed_while_learning)
+    monkeypatch.setitem(STAGES, "learn", learn)
+    with pytest.raises(KeyboardInterrupt):
+        main(["run", f"run_dir={tmp_path}", *tiny])
+    code = main(["run", f"run_dir={tmp_path}", *tiny, "reward=log", "resume=true"])
+    assert code == CONFIG_ERROR
+    assert "started with another config" in capsys.readouterr().err

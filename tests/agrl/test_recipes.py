@@ -1,0 +1,45 @@
+"""The recipes: every one composes, and one runs end to end through the joblib launcher."""
+
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+
+from agrl.cli import CONFIG_ERROR, RECIPES_DIR, main
+
+RECIPES = sorted(p.stem for p in RECIPES_DIR.glob("*.yaml"))
+
+
+def test_the_paper_recipes_are_there():
+    assert {"manipulator", "mobile_continuous_vs_discrete", "rewards", "maze", "alley"} <= set(
+        RECIPES
+    )
+
+
+@pytest.mark.parametrize("recipe", RECIPES)
+def test_every_configuration_of_every_recipe_composes(recipe):
+    agrl_conf = ["hydra.searchpath=[pkg://agrl.conf]"]  # agrl recipe has them on its path
+    with initialize_config_dir(str(RECIPES_DIR), version_base=None):
+        sweep = compose(recipe, agrl_conf, return_hydra_config=True).hydra.sweeper.params
+        configurations = sweep.get("+configuration", "").split(",")
+        for configuration in filter(None, configurations):
+            cfg = compose(recipe, [*agrl_conf, f"+configuration={configuration}"])
+            assert cfg.recipe == recipe and cfg.label and cfg.threads == 1
+
+
+def test_a_recipe_runs_its_configurations_in_parallel_and_reports(tmp_path: Path, tiny):
+    sweep_dir = tmp_path / "sweep"
+    args = ["recipe", "mobile_continuous_vs_discrete", f"hydra.sweep.dir={sweep_dir}"]
+    assert main([*args, *tiny, "seed=0"]) == 0
+    runs = sorted(p.parent.relative_to(sweep_dir) for p in sweep_dir.rglob("eval.json"))
+    assert runs == [Path("AGRL/seed0"), Path("AGRL-discrete/seed0")]
+    out = tmp_path / "report"
+    assert main(["report", str(sweep_dir), "--out", str(out)]) == 0
+    report = (out / "report.md").read_text()
+    assert "AGRL-discrete" in report and "label=AGRL" in report
+    assert (out / "learning_curves.png").stat().st_size > 10_000
+
+
+def test_an_unknown_recipe_is_a_clear_error(capsys):
+    assert main(["recipe", "fig99"]) == CONFIG_ERROR
+    assert "expected one of" in capsys.readouterr().err
