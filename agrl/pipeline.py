@@ -36,8 +36,8 @@ from agrl import discover, explore, learn
 from agrl.artifacts import copy_atomic, write_json
 from agrl.factories import plain
 from agrl.loggers import close_logger, make_logger
+from agrl.run_dirs import STAGE_DIR
 
-STAGE_DIR = "stages"
 # Entries of the env config that only the learning stage reads.
 LEARN_ONLY_ENV_KEYS = ("success_threshold", "robot_frame_goal", "train_start")
 

@@ -18,7 +18,6 @@ Example:
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import tempfile
 from pathlib import Path
@@ -27,6 +26,7 @@ from typing import Any
 import torch
 from tensordict import TensorDict, TensorDictBase
 
+from agrl.artifacts import replace_path
 from agrl.modules.cell_rules import CellRule, make_cell_rule
 
 ARCHIVE_FORMAT = "agrl.CellArchive"
@@ -165,14 +165,7 @@ class CellArchive:
                 "rule": self.cell_rule.spec(),
             }
             (tmp / _META_FILE).write_text(json.dumps(meta, indent=2))
-            if path.exists():
-                old = path.with_name(f".{path.name}.old")
-                shutil.rmtree(old, ignore_errors=True)
-                os.replace(path, old)
-                os.replace(tmp, path)
-                shutil.rmtree(old, ignore_errors=True)
-            else:
-                os.replace(tmp, path)
+            replace_path(tmp, path)
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
         return path

@@ -1,5 +1,6 @@
 # The paper's Fig. 9: the -MSE reward (eq. 7) against the decoder log-likelihood (eq. 6)
-# on `dots`, with AGRL's Go-Explore archive and VAE.
+# on `dots`, with AGRL's Go-Explore archive and VAE; plus the bounded exp(-d / sigma2) that
+# the original code trained with.
 #   agrl recipe rewards [overrides]
 defaults:
   - config
@@ -20,5 +21,5 @@ hydra:
     n_jobs: 2
   sweeper:
     params:
-      reward: mse,log
+      reward: mse,log,exp
       seed: range(0,3)

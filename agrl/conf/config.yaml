@@ -17,7 +17,8 @@ label: ${env.name}-${explore.kind}-${goal_space.kind}-${reward}  # the configura
 seed: 0                        # seeds every generator of every stage
 device: cpu                    # cpu | cuda | cuda:N
 threads: null                  # torch CPU threads (null: torch's default, every core)
-run_dir: runs/${now:%Y-%m-%d_%H-%M-%S}  # the run directory (artifacts, figures, config.yaml)
+run_dir: ${agrl_run_dir:runs,${resume}}  # runs/<date>_<time>; with resume=true the latest
+                               # run under runs/ (artifacts, figures, config.yaml)
 resume: false                  # continue a killed run in run_dir: finished stages are skipped,
                                # learning goes on from its last checkpoint
 cache: true                    # reuse a stage whose config and inputs are unchanged (from

@@ -83,3 +83,22 @@ def room_run(tmp_path_factory, open_room) -> Path:
     run_explore(cfg, run_dir)
     run_discover(cfg, run_dir)
     return run_dir
+
+
+@pytest.fixture
+def kill_after_first_checkpoint(monkeypatch):
+    """``arm()`` makes learning die (KeyboardInterrupt) right after its next checkpoint and
+    returns ``revive()``, which lets later runs checkpoint normally again."""
+    from agrl import learn
+
+    original_save = learn.Checkpointer.save
+
+    def save_then_die(self, state, buffer):
+        original_save(self, state, buffer)
+        raise KeyboardInterrupt
+
+    def arm():
+        monkeypatch.setattr(learn.Checkpointer, "save", save_then_die)
+        return lambda: monkeypatch.setattr(learn.Checkpointer, "save", original_save)
+
+    return arm

@@ -5,7 +5,6 @@ import pytest
 import torch
 from tensordict.nn import TensorDictModule
 
-from agrl import learn as learn_stage
 from agrl.artifacts import read_csv
 from agrl.evaluate import Evaluator
 from agrl.learn import run_learn
@@ -41,7 +40,7 @@ def test_td3_learns_to_reach_goals_in_an_open_room(room_run, open_room, compose_
 
 
 def test_resume_after_an_interruption_reproduces_the_uninterrupted_run(
-    room_run, open_room, compose_config, tmp_path, monkeypatch
+    room_run, open_room, compose_config, tmp_path, kill_after_first_checkpoint
 ):
     budget = [
         *open_room,
@@ -55,16 +54,10 @@ def test_resume_after_an_interruption_reproduces_the_uninterrupted_run(
     run_learn(compose_config(*budget), straight)
 
     interrupted = _copy(room_run, tmp_path / "b")
-    original_save = learn_stage.Checkpointer.save
-
-    def save_then_die(self, state, buffer):
-        original_save(self, state, buffer)
-        raise KeyboardInterrupt  # killed right after the first checkpoint
-
-    monkeypatch.setattr(learn_stage.Checkpointer, "save", save_then_die)
+    revive = kill_after_first_checkpoint()  # killed right after the first checkpoint
     with pytest.raises(KeyboardInterrupt):
         run_learn(compose_config(*budget), interrupted)
-    monkeypatch.setattr(learn_stage.Checkpointer, "save", original_save)
+    revive()
     run_learn(compose_config(*budget, "resume=true"), interrupted)
 
     rows_a = read_csv(straight / "metrics.csv")

@@ -4,7 +4,6 @@ import re
 
 import pytest
 
-from agrl import learn as learn_stage
 from agrl.artifacts import read_csv
 from agrl.cli import CONFIG_ERROR, main
 from agrl.pipeline import STAGES, Pipeline
@@ -49,19 +48,15 @@ def test_a_changed_input_invalidates_the_stages_after_it(tmp_path, compose_confi
     assert first.key("discover") != keys["discover"]
 
 
-def test_a_killed_run_resumes_to_the_uninterrupted_numbers(tmp_path, monkeypatch, capsys, tiny):
+def test_a_killed_run_resumes_to_the_uninterrupted_numbers(
+    tmp_path, capsys, tiny, kill_after_first_checkpoint
+):
     assert main(["run", f"run_dir={tmp_path / 'whole'}", *tiny]) == 0
     killed = tmp_path / "killed"
-    original_save = learn_stage.Checkpointer.save
-
-    def save_then_die(self, state, buffer):
-        original_save(self, state, buffer)
-        raise KeyboardInterrupt  # killed right after the first checkpoint
-
-    monkeypatch.setattr(learn_stage.Checkpointer, "save", save_then_die)
+    revive = kill_after_first_checkpoint()  # killed right after the first checkpoint
     with pytest.raises(KeyboardInterrupt):
         main(["run", f"run_dir={killed}", *tiny, "cache=false"])
-    monkeypatch.setattr(learn_stage.Checkpointer, "save", original_save)
+    revive()
     assert not (killed / "eval.json").exists()
     capsys.readouterr()
     assert main(["run", f"run_dir={killed}", *tiny, "cache=false", "resume=true"]) == 0
@@ -91,3 +86,13 @@ def test_resuming_with_other_overrides_is_a_clear_error(tmp_path, monkeypatch, c
     code = main(["run", f"run_dir={tmp_path}", *tiny, "reward=log", "resume=true"])
     assert code == CONFIG_ERROR
     assert "started with another config" in capsys.readouterr().err
+
+
+def test_resume_without_a_run_dir_continues_the_latest_run(tmp_path, monkeypatch, capsys, tiny):
+    monkeypatch.chdir(tmp_path)
+    assert main(["explore", *tiny]) == 0
+    (first,) = (tmp_path / "runs").glob("20*")
+    assert main(["run", *tiny, "resume=true"]) == 0
+    out = capsys.readouterr().out
+    assert f"run directory: {first}" in out
+    assert _statuses(out) == {"explore": "done", "discover": "ran", "learn": "ran"}
