@@ -16,10 +16,12 @@ from pathlib import Path
 
 import hydra
 import torch
+from hydra import compose
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
 from agrl.artifacts import write_config
+from agrl.config_check import type_errors
 from agrl.pipeline import STAGES as PIPELINE_STAGES
 from agrl.pipeline import Pipeline, summary_table
 from agrl.report import main_report
@@ -30,7 +32,20 @@ USAGE = f"usage: agrl {{{'|'.join(STAGES)}}} [hydra overrides]   (agrl STAGE --h
 CONFIG_ERROR = 2  # exit status of a bad command line or config, as argparse uses
 
 
+def _check_types(cfg: DictConfig) -> None:
+    """Raises ValueError naming every value of ``cfg`` whose type differs from its default
+    (the config composed with the same group choices but no value overrides)."""
+    hydra_cfg = HydraConfig.get()
+    groups = {group for group in hydra_cfg.runtime.choices if not group.startswith("hydra")}
+    choices = [o for o in hydra_cfg.overrides.task if o.split("=", 1)[0].lstrip("+~") in groups]
+    reference = compose(hydra_cfg.job.config_name, overrides=choices)
+    errors = type_errors(cfg, reference)
+    if errors:
+        raise ValueError("bad override: " + "; ".join(errors))
+
+
 def _run(stage: str, cfg: DictConfig) -> None:
+    _check_types(cfg)
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     if cfg.threads:

@@ -1,0 +1,60 @@
+"""Checks a composed config against the defaults of its config groups, so that a mistyped
+override (``learn.env_steps=abc``) fails at once with the key's name, not deep in a stage."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+
+
+def _kind(value: Any) -> str | None:
+    """The kind a default fixes for its key (``None``: anything goes, e.g. a null default)."""
+    if value is None:
+        return None
+    if isinstance(value, bool):
+        return "bool"
+    if isinstance(value, int | float):
+        return "number" if isinstance(value, float) else "int"
+    if isinstance(value, str):
+        return "str"
+    if isinstance(value, list | tuple):
+        return "list"
+    if isinstance(value, dict):
+        return "dict"
+    return None
+
+
+def _accepts(kind: str, value: Any) -> bool:
+    if value is None:
+        return True  # null switches an option off (e.g. a clamp)
+    if kind == "number":
+        return _kind(value) in ("int", "number")
+    return _kind(value) == kind
+
+
+def type_errors(cfg: DictConfig, reference: DictConfig) -> list[str]:
+    """``key=value`` problems of ``cfg`` whose values differ in kind from ``reference``'s.
+
+    Both configs are resolved first. Numbers accept ints where the default is a float;
+    a ``null`` default accepts anything; keys absent from ``reference`` are not checked.
+    """
+    values = OmegaConf.to_container(cfg, resolve=True)
+    defaults = OmegaConf.to_container(reference, resolve=True)
+    errors: list[str] = []
+
+    def walk(value: Any, default: Any, key: str) -> None:
+        if isinstance(default, dict) and isinstance(value, dict):
+            for name, sub_default in default.items():
+                if name in value:
+                    walk(value[name], sub_default, f"{key}.{name}" if key else name)
+            return
+        kind = _kind(default)
+        if kind is not None and not _accepts(kind, value):
+            expected = {"number": "a number", "int": "an integer", "list": "a list"}.get(
+                kind, f"a {kind}"
+            )
+            errors.append(f"{key}={value!r}: expected {expected} (the default is {default!r})")
+
+    walk(values, defaults, "")
+    return errors
