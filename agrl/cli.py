@@ -71,6 +71,9 @@ def main(argv: list[str] | None = None) -> int:
         return CONFIG_ERROR
     if stage == "recipe":
         recipes = sorted(p.stem for p in RECIPES_DIR.glob("*.yaml"))
+        if overrides[:1] in (["-h"], ["--help"]):
+            print(f"usage: agrl recipe NAME [hydra overrides]; NAME in {recipes} ({RECIPES_DIR})")
+            return 0
         if not overrides or overrides[0] not in recipes:
             given = repr(overrides[0]) if overrides else "no recipe"
             print(f"agrl recipe: {given}: expected one of {recipes}", file=sys.stderr)

@@ -43,3 +43,5 @@ def test_a_recipe_runs_its_configurations_in_parallel_and_reports(tmp_path: Path
 def test_an_unknown_recipe_is_a_clear_error(capsys):
     assert main(["recipe", "fig99"]) == CONFIG_ERROR
     assert "expected one of" in capsys.readouterr().err
+    assert main(["recipe", "--help"]) == 0
+    assert "manipulator" in capsys.readouterr().out
