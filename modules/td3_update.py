@@ -25,8 +25,9 @@ class TD3Update:
 
     Each call takes one critic step on the twin critics (one Adam over both, stacked by
     TD3Loss); every ``policy_delay``-th call also takes one actor step, on the updated
-    critics, followed by a soft update of all target networks. The losses are
-    :class:`~torchrl.objectives.TD3Loss`'s ``value_loss`` and ``actor_loss``.
+    critics, followed by a soft update of all target networks. The critic loss is
+    :class:`~torchrl.objectives.TD3Loss`'s ``value_loss``; the actor loss has the value of its
+    ``actor_loss`` but evaluates only the critic that TD3 uses (:meth:`actor_loss`).
 
     The actor's parameters are trained in place (a collector holding the actor, or the
     exploration policy built on it, sees every update). The critics' parameters are
@@ -134,13 +135,27 @@ class TD3Update:
         metrics = {"loss_qvalue": loss_qvalue.detach(), "q_value": info["pred_value"].mean()}
         self.num_updates += 1
         if self.num_updates % self.policy_delay == 0:
-            loss_actor, _ = self.loss.actor_loss(batch)
+            loss_actor = self.actor_loss(batch)
             loss_actor.backward()
             self.actor_optimizer.step()
             self.actor_optimizer.zero_grad(set_to_none=True)
             self.target_update.step()
             metrics["loss_actor"] = loss_actor.detach()
         return TensorDict(metrics)
+
+    def actor_loss(self, batch: TensorDictBase) -> torch.Tensor:
+        """TD3's actor loss ``-mean Q1(s, pi(s))``, through the first critic only.
+
+        The value of ``TD3Loss.actor_loss``, which also evaluates the second critic (and, with
+        ``deactivate_vmap``, backpropagates zeros through it) although only the first counts.
+        """
+        loss = self.loss
+        actor_input = batch.select(*loss.actor_network.in_keys, strict=False)
+        with loss.actor_network_params.to_module(loss.actor_network):
+            actor_output = loss.actor_network(actor_input)
+        with loss.qvalue_network_params[0].detach().to_module(loss.qvalue_network):
+            q_value = loss.qvalue_network(actor_output).get(loss.tensor_keys.state_action_value)
+        return -q_value.mean()
 
     def state_dict(self) -> dict[str, Any]:
         """Networks, targets, optimiser moments and the update count, for resuming a run."""

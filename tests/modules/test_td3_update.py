@@ -88,6 +88,19 @@ def test_actor_and_targets_move_only_every_policy_delay_calls(deactivate_vmap):
     )
 
 
+@pytest.mark.parametrize("deactivate_vmap", [True, False])
+def test_actor_loss_equals_td3loss_and_trains_the_actor_only(deactivate_vmap):
+    actor, critic = make_td3_actor_critic(4, 2, SPEC)
+    update = TD3Update(actor, critic, SPEC, deactivate_vmap=deactivate_vmap)
+    batch = replay_batch()
+    reference, _ = update.loss.actor_loss(batch)
+    ours = update.actor_loss(batch)
+    torch.testing.assert_close(ours, reference)
+    ours.backward()
+    assert all(p.grad is not None for p in update.loss.actor_network_params.values(True, True))
+    assert all(p.grad is None for p in update.loss.qvalue_network_params.values(True, True))
+
+
 def test_metrics_are_detached_scalars():
     update = make_update(policy_delay=1)
     metrics = update(replay_batch())

@@ -1,5 +1,5 @@
 # Goal-conditioned TD3 (paper section IV-C) on TorchRL's TD3Loss, Collector and replay buffer.
-env_steps: 1200000             # training budget, all robots counted (about 18 min on 2 CPU cores)
+env_steps: 1200000             # training budget, all robots counted (about 13 min on 2 CPU cores)
 num_envs: 64                   # robots stepped in parallel by the collector
 start: ${env.train_start}      # fixed: every episode from the env's start pose | archive: from
                                # archived states (Go-Explore's free set_state); eval stays fixed
