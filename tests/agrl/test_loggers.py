@@ -19,17 +19,29 @@ def test_the_csv_logger_streams_the_fixed_metric_names(tmp_path, tiny):
 
 
 def test_wandb_runs_offline_without_a_key(tmp_path, tiny, monkeypatch):
+    from torchrl.record.loggers import WandbLogger
+
     monkeypatch.delenv("WANDB_API_KEY", raising=False)
     monkeypatch.setenv("NETRC", str(tmp_path / "no_netrc"))
     monkeypatch.setenv("WANDB_MODE", "offline")  # restored after the test (TorchRL sets it)
+    logged = []
+    log_scalar = WandbLogger.log_scalar
+
+    def recording_log_scalar(self, name, value, step=None, **kwargs):
+        logged.append((name, step))
+        return log_scalar(self, name, value, step=step, **kwargs)
+
+    monkeypatch.setattr(WandbLogger, "log_scalar", recording_log_scalar)
     run_dir = tmp_path / "run"
     overrides = ["logger=wandb", "recipe=test", "label=tiny"]
     assert main(["run", f"run_dir={run_dir}", *tiny, *overrides]) == 0
+    names = {name for name, _ in logged}
+    assert {"train/loss_actor", "charts/SPS", "eval/success", "explore/coverage"} <= names
+    assert ("eval/success", 1280) in logged
     (offline_run,) = (run_dir / "wandb").glob("offline-run-*")
     (records,) = offline_run.glob("run-*.wandb")  # what `wandb sync` uploads
-    data = records.read_bytes()
-    for expected in (b"tiny-seed0", b"test/tiny", b"eval/success", b"train/loss_actor"):
-        assert expected in data  # run name, group (recipe/label), metrics
+    head = records.read_bytes()[:20_000]  # the run record comes first
+    assert b"tiny-seed0" in head and b"test/tiny" in head  # run name, group (recipe/label)
     images = {p.name.rsplit("_", 2)[0] for p in offline_run.rglob("*.png")}
     assert images == {"exploration", "goal_space", "learning_curve", "trajectories"}
 
