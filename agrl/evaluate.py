@@ -19,7 +19,7 @@ from torchrl.envs import Compose, EnvBase, ObservationNorm, TransformedEnv
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from agrl.factories import make_env
-from agrl.modules import GoalModel, GoalTransform, RobotFrameGoal
+from agrl.modules import ArchivePlanner, GoalModel, GoalTransform, RobotFrameGoal, WaypointGoals
 
 POLICY_GOAL = "policy_goal"  # the goal code as the actor and critics see it
 
@@ -45,22 +45,27 @@ class EvalResult:
     n_targets: int
     env_steps: int
 
-    def as_metrics(self) -> dict[str, float]:
-        """The ``eval/...`` metric names."""
+    def as_metrics(self, prefix: str = "eval/") -> dict[str, float]:
+        """The metrics under their ``eval/...`` names (``prefix`` + field name)."""
         values = dataclasses.asdict(self)
-        return {f"eval/{k}": float(v) for k, v in values.items() if k != "env_steps"}
+        return {f"{prefix}{k}": float(v) for k, v in values.items() if k != "env_steps"}
 
 
 def make_goal_env(
-    cfg: DictConfig, goal_model: GoalModel, num_envs: int, seed: int
+    cfg: DictConfig,
+    goal_model: GoalModel,
+    num_envs: int,
+    seed: int,
+    waypoints: WaypointGoals | None = None,
 ) -> TransformedEnv:
-    """The env of ``cfg`` with the goal transform of ``cfg.reward`` over ``goal_model`` (and,
-    when ``env.robot_frame_goal``, the decoded goal in the robot frame in the observation)."""
+    """The env of ``cfg`` with the goal transform of ``cfg.reward`` over ``goal_model`` (then
+    ``waypoints``, when given, and, when ``env.robot_frame_goal``, the decoded goal in the
+    robot frame in the observation)."""
     env = make_env(cfg.env, num_envs, cfg.device, seed=seed)
     goals = GoalTransform(goal_model, cfg.reward, seed=seed, sigma2=cfg.reward_sigma2)
-    transforms = [goals, _policy_goal(goal_model)]
+    transforms = [goals, *([waypoints] if waypoints is not None else []), _policy_goal(goal_model)]
     if cfg.env.get("robot_frame_goal", False):
-        transforms.append(RobotFrameGoal())
+        transforms.append(RobotFrameGoal(scale=cfg.env.get("robot_frame_scale", 600.0)))
     return TransformedEnv(env, Compose(*transforms))
 
 
@@ -82,13 +87,24 @@ def _policy_goal(goal_model: GoalModel) -> ObservationNorm:
 class Evaluator:
     """Evaluates actors on a fixed set of held-out targets.
 
+    With ``learn.waypoints.enabled`` it also evaluates the actor following waypoints planned
+    through the exploration archive (:class:`~agrl.modules.ArchivePlanner`,
+    :class:`~agrl.modules.WaypointGoals`): an extension of the paper's protocol, reported
+    apart from it.
+
     Args:
         cfg: the run config (``env``, ``reward``, ``learn.eval_targets``, ``learn.eval_seed``,
-            ``learn.success_threshold``).
+            ``learn.success_threshold``, ``learn.waypoints``).
         goal_model: the goal model the policy is conditioned through.
+        archive_goals: the exploration archive's goal features (needed for waypoints).
+
+    Raises:
+        ValueError: waypoints enabled without ``archive_goals``.
     """
 
-    def __init__(self, cfg: DictConfig, goal_model: GoalModel) -> None:
+    def __init__(
+        self, cfg: DictConfig, goal_model: GoalModel, archive_goals: torch.Tensor | None = None
+    ) -> None:
         learn = cfg.learn
         self.env = make_goal_env(cfg, goal_model, learn.eval_targets, seed=learn.eval_seed)
         generator = torch.Generator(device=self.env.device).manual_seed(learn.eval_seed)
@@ -97,6 +113,29 @@ class Evaluator:
             self.codes = goal_model.encode(self.targets.to(goal_model.device)).to(self.env.device)
         self.threshold = float(learn.success_threshold)
         self.max_steps = int(self.base_env.max_steps)
+        self.waypoint_env: TransformedEnv | None = None
+        self.waypoints: torch.Tensor | None = None
+        if learn.waypoints.enabled:
+            if archive_goals is None:
+                raise ValueError("learn.waypoints.enabled=true needs the exploration archive")
+            self._plan(cfg, goal_model, archive_goals)
+
+    def _plan(self, cfg: DictConfig, goal_model: GoalModel, archive_goals: torch.Tensor) -> None:
+        options = cfg.learn.waypoints
+        follower = WaypointGoals(goal_model, options.reach_radius)
+        self.waypoint_env = make_goal_env(
+            cfg, goal_model, len(self.targets), seed=cfg.learn.eval_seed, waypoints=follower
+        )
+        planner = ArchivePlanner(
+            archive_goals,
+            options.link_radius,
+            options.spacing,
+            clearance_radius=options.clearance_radius,
+            clearance_weight=options.clearance_weight,
+        )
+        starts = self.base_env.reset()["achieved_goal"]
+        self.waypoints = planner.plan(starts, self.targets)
+        follower.set_waypoints(self.waypoints)
 
     @property
     def base_env(self) -> EnvBase:
@@ -105,11 +144,25 @@ class Evaluator:
     @torch.no_grad()
     def __call__(self, actor: TensorDictModule, env_steps: int) -> tuple[EvalResult, TensorDict]:
         """Runs one episode per target; returns the metrics and the rollout ``[n, T]``."""
+        return self._evaluate(self.env, actor, env_steps)
+
+    @torch.no_grad()
+    def follow_waypoints(
+        self, actor: TensorDictModule, env_steps: int
+    ) -> tuple[EvalResult, TensorDict]:
+        """Like calling the evaluator, the actor following the planned waypoints."""
+        if self.waypoint_env is None:
+            raise ValueError("waypoints are not enabled (learn.waypoints.enabled=false)")
+        return self._evaluate(self.waypoint_env, actor, env_steps)
+
+    def _evaluate(
+        self, env: TransformedEnv, actor: TensorDictModule, env_steps: int
+    ) -> tuple[EvalResult, TensorDict]:
         n = len(self.targets)
         start = TensorDict({"goal": self.codes, "goal_state": self.targets}, batch_size=[n])
-        td = self.env.reset(start)
+        td = env.reset(start)
         with set_exploration_type(ExplorationType.DETERMINISTIC):
-            rollout = self.env.rollout(
+            rollout = env.rollout(
                 self.max_steps, actor, tensordict=td, auto_reset=False, break_when_any_done=False
             )
         distance = (rollout["next", "achieved_goal"] - self.targets[:, None]).norm(dim=-1)

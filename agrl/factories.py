@@ -19,6 +19,7 @@ STAGE_KEYS = (
     "uniform_states",
     "success_threshold",
     "robot_frame_goal",
+    "robot_frame_scale",
     "train_start",
 )
 

@@ -53,6 +53,8 @@ METRICS_CSV = "metrics.csv"
 EVAL_JSON = "eval.json"
 CURVE_FIGURE = "learning_curve.png"
 TRAJECTORY_FIGURE = "trajectories.png"
+WAYPOINT_FIGURE = "trajectories_waypoints.png"
+WAYPOINT_PREFIX = "eval_waypoints/"
 METRIC_NAMES = (
     "env_steps",
     "updates",
@@ -66,6 +68,10 @@ METRIC_NAMES = (
     "train/q_value",
     "train/reward",
     "charts/SPS",
+)
+WAYPOINT_METRIC_NAMES = tuple(
+    f"{WAYPOINT_PREFIX}{k}"
+    for k in ("success", "final_distance_mean", "final_distance_median", "sum_sq_error")
 )
 
 
@@ -81,14 +87,20 @@ class Progress:
     rows: list = dataclasses.field(default_factory=list)
 
 
-def _start_states(cfg: DictConfig, run_dir: Path, env: Any) -> None:
+def _archive(cfg: DictConfig, run_dir: Path) -> CellArchive | None:
+    """The exploration archive, when training starts or evaluation waypoints need it."""
+    if cfg.learn.start not in ("fixed", "archive"):
+        raise ValueError(f"learn.start={cfg.learn.start!r}: expected 'fixed' or 'archive'")
+    if cfg.learn.start == "fixed" and not cfg.learn.waypoints.enabled:
+        return None
+    return CellArchive.load(run_dir / ARCHIVE_DIR)
+
+
+def _start_states(cfg: DictConfig, archive: CellArchive | None, env: Any) -> None:
     if cfg.learn.start == "fixed":
         return
-    if cfg.learn.start != "archive":
-        raise ValueError(f"learn.start={cfg.learn.start!r}: expected 'fixed' or 'archive'")
     if not hasattr(env.base_env, "set_start_states"):
         raise ValueError(f"learn.start=archive is not supported by {type(env.base_env).__name__}")
-    archive = CellArchive.load(run_dir / ARCHIVE_DIR)
     env.base_env.set_start_states(archive.env_states["state"])
 
 
@@ -130,13 +142,21 @@ def _mean_losses(losses: list) -> dict[str, float]:
 def _learning_curve(path: Path, rows: list[dict[str, float]], title: str) -> None:
     fig, (success_ax, distance_ax) = plt.subplots(1, 2, figsize=(11, 4.5))
     steps = [r["env_steps"] for r in rows]
-    success_ax.plot(steps, [r["eval/success"] for r in rows], marker="o")
+    with_waypoints = WAYPOINT_METRIC_NAMES[0] in rows[0]
+    for prefix, name in (("eval/", "direct"), (WAYPOINT_PREFIX, "with waypoints")):
+        if prefix == WAYPOINT_PREFIX and not with_waypoints:
+            continue
+        label = f" ({name})" if with_waypoints else ""
+        success_ax.plot(steps, [r[f"{prefix}success"] for r in rows], marker="o", label=name)
+        for stat, style in (("median", "-"), ("mean", "--")):
+            values = [r[f"{prefix}final_distance_{stat}"] for r in rows]
+            distance_ax.plot(steps, values, marker=".", ls=style, label=f"{stat}{label}")
     success_ax.set_ylim(-0.02, 1.02)
     success_ax.set_ylabel("success on held-out targets")
-    distance_ax.plot(steps, [r["eval/final_distance_median"] for r in rows], marker="o")
-    distance_ax.plot(steps, [r["eval/final_distance_mean"] for r in rows], marker=".", ls="--")
-    distance_ax.legend(["median", "mean"])
     distance_ax.set_ylabel("final distance to the target")
+    distance_ax.legend()
+    if with_waypoints:
+        success_ax.legend()
     for ax in (success_ax, distance_ax):
         ax.set_xlabel("env steps")
         ax.grid(alpha=0.3)
@@ -174,7 +194,8 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
     torch.manual_seed(cfg.seed)
 
     env = make_goal_env(cfg, goal_model, learn.num_envs, seed=cfg.seed)
-    _start_states(cfg, run_dir, env)
+    archive = _archive(cfg, run_dir)
+    _start_states(cfg, archive, env)
     observation_dim = env.observation_spec["observation"].shape[-1]
     actor, critic = make_td3_actor_critic(
         observation_dim,
@@ -217,7 +238,7 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
         reset_at_each_iter=True,
         auto_register_policy_transforms=False,  # the policy keeps no recurrent state
     )
-    evaluator = Evaluator(cfg, goal_model)
+    evaluator = Evaluator(cfg, goal_model, archive.goals if archive is not None else None)
     progress = Progress(next_eval=learn.eval_every, next_checkpoint=learn.checkpoint_every)
     checkpointer = Checkpointer(run_dir)
 
@@ -241,28 +262,48 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
         }
         checkpointer.save(state, buffer)
 
-    def evaluate(frames: int, train: dict[str, float], sps: float) -> EvalResult:
-        """Evaluates, appends a row to ``metrics.csv`` and redraws ``trajectories.png``."""
-        result, rollout = evaluator(actor, frames)
-        row = {"env_steps": frames, "updates": progress.updates, "seconds": progress.seconds}
-        row.update({**result.as_metrics(), **train, "charts/SPS": sps})
-        progress.rows.append(row)
-        log_metrics(logger, result.as_metrics(), step=frames)
-        table = [[r.get(k, "") for k in METRIC_NAMES] for r in progress.rows]
-        write_csv(run_dir / METRICS_CSV, METRIC_NAMES, table)
-        save_trajectories_png(
-            run_dir / TRAJECTORY_FIGURE,
-            evaluator.base_env,
-            rollout["next", "achieved_goal"][:16],
-            goals=evaluator.targets[:16],
-            title=f"evaluation at {frames} env steps: success {result.success:.2f}",
+    columns = METRIC_NAMES
+    evaluations = [("direct", evaluator, TRAJECTORY_FIGURE, "eval/", None)]
+    if learn.waypoints.enabled:
+        columns += WAYPOINT_METRIC_NAMES
+        evaluations.append(
+            (
+                "waypoints",
+                evaluator.follow_waypoints,
+                WAYPOINT_FIGURE,
+                WAYPOINT_PREFIX,
+                evaluator.waypoints[:16],
+            )
         )
-        return result
+
+    def evaluate(frames: int, train: dict[str, float], sps: float) -> dict[str, EvalResult]:
+        """Evaluates, appends a row to ``metrics.csv`` and redraws the trajectory figures."""
+        results, metrics = {}, {}
+        for name, run, figure, prefix, waypoints in evaluations:
+            results[name], rollout = run(actor, frames)
+            metrics.update(results[name].as_metrics(prefix))
+            save_trajectories_png(
+                run_dir / figure,
+                evaluator.base_env,
+                rollout["next", "achieved_goal"][:16],
+                goals=evaluator.targets[:16],
+                title=f"{name} evaluation at {frames} env steps: "
+                f"success {results[name].success:.2f}",
+                waypoints=waypoints,
+            )
+        row = {"env_steps": frames, "updates": progress.updates, "seconds": progress.seconds}
+        row.update({**metrics, **train, "charts/SPS": sps})
+        progress.rows.append(row)
+        log_metrics(logger, metrics, step=frames)
+        write_csv(
+            run_dir / METRICS_CSV, columns, [[r.get(k, "") for k in columns] for r in progress.rows]
+        )
+        return results
 
     bar = tqdm(
         total=learn.env_steps, initial=progress.frames, desc="learn", unit="step", mininterval=1.0
     )
-    result = None
+    results: dict[str, EvalResult] = {}
     tic = time.perf_counter()
     for batch in collector:
         progress.frames += batch.numel()
@@ -278,10 +319,11 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
         progress.seconds += elapsed
         log_metrics(logger, {**train, "charts/SPS": batch.numel() / elapsed}, step=progress.frames)
         if progress.frames >= progress.next_eval or progress.frames >= learn.env_steps:
-            result = evaluate(progress.frames, train, batch.numel() / elapsed)
+            results = evaluate(progress.frames, train, batch.numel() / elapsed)
             progress.next_eval += learn.eval_every
             bar.set_postfix(
-                success=f"{result.success:.2f}", median=f"{result.final_distance_median:.1f}"
+                {f"{name}_success": f"{r.success:.2f}" for name, r in results.items()},
+                median=f"{results['direct'].final_distance_median:.1f}",
             )
         if progress.frames >= progress.next_checkpoint:
             checkpoint()
@@ -290,10 +332,19 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
         tic = time.perf_counter()
     bar.close()
     collector.shutdown()
-    if result is None:
+    if not results:
         raise ValueError("learn.env_steps is smaller than one batch: nothing was trained")
-    write_json(run_dir / EVAL_JSON, dataclasses.asdict(result))
+    result = results["direct"]
+    summary = dataclasses.asdict(result)
+    if "waypoints" in results:
+        summary["waypoints"] = dataclasses.asdict(results["waypoints"])
+    write_json(run_dir / EVAL_JSON, summary)
     title = f"{cfg.goal_space.kind} goals, {cfg.reward} reward"
     _learning_curve(run_dir / CURVE_FIGURE, progress.rows, title)
-    log_figures(logger, [run_dir / CURVE_FIGURE, run_dir / TRAJECTORY_FIGURE])
+    figures = [
+        CURVE_FIGURE,
+        TRAJECTORY_FIGURE,
+        *([WAYPOINT_FIGURE] if "waypoints" in results else []),
+    ]
+    log_figures(logger, [run_dir / f for f in figures])
     return result

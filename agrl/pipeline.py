@@ -39,7 +39,7 @@ from agrl.loggers import close_logger, make_logger
 from agrl.run_dirs import STAGE_DIR
 
 # Entries of the env config that only the learning stage reads.
-LEARN_ONLY_ENV_KEYS = ("success_threshold", "robot_frame_goal", "train_start")
+LEARN_ONLY_ENV_KEYS = ("success_threshold", "robot_frame_goal", "robot_frame_scale", "train_start")
 
 
 @dataclass(frozen=True)
@@ -89,7 +89,13 @@ STAGES: dict[str, Stage] = {
             learn.run_learn,
             ("env", "learn", "reward", "reward_sigma2", "seed", "device"),
             ("explore", "discover"),
-            (learn.METRICS_CSV, learn.EVAL_JSON, learn.CURVE_FIGURE, learn.TRAJECTORY_FIGURE),
+            (
+                learn.METRICS_CSV,
+                learn.EVAL_JSON,
+                learn.CURVE_FIGURE,
+                learn.TRAJECTORY_FIGURE,
+                learn.WAYPOINT_FIGURE,
+            ),
         ),
     )
 }

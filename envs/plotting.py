@@ -47,11 +47,13 @@ def save_trajectories_png(
     trajectories: torch.Tensor,
     goals: torch.Tensor | None = None,
     title: str | None = None,
+    waypoints: torch.Tensor | None = None,
 ) -> Path:
-    """Draws trajectories of goal features ``[B, T, goal_dim]`` (and goals ``[B, goal_dim]``).
+    """Draws trajectories of goal features ``[B, T, goal_dim]`` (and goals ``[B, goal_dim]``,
+    planned waypoints ``[B, K, goal_dim]``).
 
     Each trajectory starts with a dot and ends with a square; goals are crosses of the
-    same colour.
+    same colour, waypoints small dots on a dotted line.
     """
     fig, ax = plt.subplots(figsize=(6, 6))
     env.plot_background(ax)
@@ -64,6 +66,10 @@ def save_trajectories_png(
     if goals is not None:
         targets = env.goal_plot_xy(goals.detach().cpu()).numpy()
         ax.scatter(targets[:, 0], targets[:, 1], c=colours[: len(targets)], marker="x", s=60)
+    if waypoints is not None:
+        plans = env.goal_plot_xy(waypoints.detach().cpu()).numpy()
+        for colour, xy in zip(colours, plans):
+            ax.plot(xy[:, 0], xy[:, 1], ":", marker=".", color=colour, lw=0.8, ms=3, alpha=0.7)
     if title:
         ax.set_title(title)
     return save_figure(fig, path)

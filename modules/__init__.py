@@ -2,6 +2,7 @@
 
 from agrl.modules.actor_critic import make_exploration_policy as make_exploration_policy
 from agrl.modules.actor_critic import make_td3_actor_critic as make_td3_actor_critic
+from agrl.modules.archive_planner import ArchivePlanner as ArchivePlanner
 from agrl.modules.cell_archive import CellArchive as CellArchive
 from agrl.modules.cell_rules import CellRule as CellRule
 from agrl.modules.cell_rules import DistanceCellRule as DistanceCellRule
@@ -39,3 +40,4 @@ from agrl.modules.vae import GaussianVAE as GaussianVAE
 from agrl.modules.vae import VAELoss as VAELoss
 from agrl.modules.vqvae import VQVAE as VQVAE
 from agrl.modules.vqvae import VQVAELoss as VQVAELoss
+from agrl.modules.waypoint_goals import WaypointGoals as WaypointGoals

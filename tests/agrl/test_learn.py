@@ -20,10 +20,15 @@ def _copy(run_dir, tmp_path):
 def test_td3_learns_to_reach_goals_in_an_open_room(room_run, open_room, compose_config, tmp_path):
     run_dir = _copy(room_run, tmp_path)
     cfg = compose_config(
-        *open_room, "learn.env_steps=17280", "learn.updates_per_step=0.5", "learn.eval_every=8640"
+        *open_room,
+        "learn.env_steps=17280",
+        "learn.updates_per_step=0.5",
+        "learn.eval_every=8640",
+        "learn.waypoints.enabled=true",
     )
     result = run_learn(cfg, run_dir)
-    evaluator = Evaluator(cfg, load_goal_model(run_dir / "goal_model.pt"))
+    archive = CellArchive.load(run_dir / "archive").goals
+    evaluator = Evaluator(cfg, load_goal_model(run_dir / "goal_model.pt"), archive)
 
     def random_actions():
         return torch.rand(len(evaluator.targets), 2) * 2 - 1
@@ -34,8 +39,12 @@ def test_td3_learns_to_reach_goals_in_an_open_room(room_run, open_room, compose_
     assert result.final_distance_median < 0.7 * baseline.final_distance_median
     rows = read_csv(run_dir / "metrics.csv")
     assert [int(r["env_steps"]) for r in rows] == [8640, 17280]
-    assert json.loads((run_dir / "eval.json").read_text())["n_targets"] == 64
-    for figure in ("learning_curve.png", "trajectories.png"):
+    summary = json.loads((run_dir / "eval.json").read_text())
+    assert summary["n_targets"] == summary["waypoints"]["n_targets"] == 64
+    # following waypoints planned through the archive also beats chance (straight lines here)
+    assert float(rows[-1]["eval_waypoints/success"]) == summary["waypoints"]["success"]
+    assert summary["waypoints"]["success"] >= baseline.success + 0.15
+    for figure in ("learning_curve.png", "trajectories.png", "trajectories_waypoints.png"):
         assert (run_dir / figure).stat().st_size > 10_000
 
 

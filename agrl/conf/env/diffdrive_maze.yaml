@@ -18,4 +18,5 @@ uniform_states: 386            # AGRL-'s sample count: the size of the original 
 success_threshold: 10.0        # evaluation: a target is reached within 10 units
 robot_frame_goal: true         # learning: append the decoded goal in the robot frame to the
                                # observation (the lever reference/learning-notes.md measured)
+robot_frame_scale: 600.0       # ... divided by this (the map size: about [-1, 1] everywhere)
 train_start: archive           # learning: episodes start from archived states (learn.start)

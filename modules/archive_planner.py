@@ -1,0 +1,145 @@
+"""Waypoints to a far target, planned through the states exploration reached.
+
+The policy learned on prior goals reaches targets in line of sight, but most targets on
+``dots`` need a detour around an obstacle (reference/learning-notes.md: 75 %). The
+exploration archive is a dense set of reachable goal features; linking the cells closer than
+``link_radius`` makes a graph whose edges stay in explored space, and its shortest path from
+the robot to the target goes around the obstacles without the planner knowing the map
+(in the spirit of search on the replay buffer, Eysenbach et al., 2019). Edges through sparsely
+explored cells cost more: cells at the border of explored space lie against obstacles, and a
+path hugging them makes the robot scrape along. The path is cut into
+waypoints ``spacing`` apart along its length, the last one the target itself, for a
+:class:`~agrl.modules.WaypointGoals` transform to hand to the policy one after the other.
+
+Example:
+    >>> import torch
+    >>> from agrl.modules import ArchivePlanner
+    >>> # explored states around a square obstacle [1, 3] x [1, 3]
+    >>> grid = torch.cartesian_prod(torch.arange(0.0, 4.5, 0.5), torch.arange(0.0, 4.5, 0.5))
+    >>> free = ~((grid > 1) & (grid < 3)).all(-1)
+    >>> planner = ArchivePlanner(grid[free], link_radius=0.6, spacing=1.0)
+    >>> waypoints = planner.plan(torch.tensor([[0.0, 2.0]]), torch.tensor([[4.0, 2.0]]))
+    >>> waypoints.shape[-1], waypoints[0, -1].tolist()
+    (2, [4.0, 2.0])
+    >>> bool((waypoints[0, :, 1] - 2).abs().max() >= 1)  # around the obstacle, not through it
+    True
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+from scipy.spatial import cKDTree
+
+
+class ArchivePlanner:
+    """Shortest paths over the graph of archive goal features closer than ``link_radius``.
+
+    Args:
+        points: the archive's goal features ``[cells, goal_dim]`` (in goal-feature units).
+        link_radius: cells closer than this are linked (a few times the archive's cell size,
+            so the links follow explored space and do not jump over obstacles).
+        spacing: path length between consecutive waypoints.
+        clearance_radius: the density of a cell is its number of neighbours within this
+            distance, relative to the 90th percentile over the archive (capped at 1).
+        clearance_weight: an edge costs its length times
+            ``1 + clearance_weight * (1 - mean density of its two cells) ** 2``; 0: plain
+            shortest paths.
+
+    Raises:
+        ValueError: fewer than two points, a non-finite point, a non-positive radius or
+            spacing, or a negative ``clearance_weight``.
+    """
+
+    def __init__(
+        self,
+        points: torch.Tensor,
+        link_radius: float,
+        spacing: float,
+        clearance_radius: float = 15.0,
+        clearance_weight: float = 5.0,
+    ) -> None:
+        if points.ndim != 2 or len(points) < 2:
+            raise ValueError(f"points must be [cells >= 2, goal_dim], got {tuple(points.shape)}")
+        if not torch.isfinite(points).all():
+            raise ValueError("points hold non-finite goal features")
+        radii = {
+            "link_radius": link_radius,
+            "spacing": spacing,
+            "clearance_radius": clearance_radius,
+        }
+        for name, value in radii.items():
+            if not value > 0:
+                raise ValueError(f"{name} must be positive, got {value!r}")
+        if not clearance_weight >= 0:
+            raise ValueError(f"clearance_weight must be >= 0, got {clearance_weight!r}")
+        self.points = points.detach().double().cpu().numpy()
+        self.spacing = float(spacing)
+        self._tree = cKDTree(self.points)
+        links = self._tree.sparse_distance_matrix(
+            self._tree, float(link_radius), output_type="coo_matrix"
+        )
+        counts = self._tree.query_ball_point(
+            self.points, float(clearance_radius), return_length=True
+        )
+        density = np.minimum(counts / np.quantile(counts, 0.9), 1.0)
+        edge_density = 0.5 * (density[links.row] + density[links.col])
+        cost = links.data * (1.0 + clearance_weight * (1.0 - edge_density) ** 2)
+        self._graph = coo_matrix((cost, (links.row, links.col)), shape=links.shape).tocsr()
+
+    def _node_paths(self, starts: np.ndarray, targets: np.ndarray) -> list[np.ndarray]:
+        """Archive cells from the cell nearest each start to the one nearest its target."""
+        _, start_nodes = self._tree.query(starts)
+        _, target_nodes = self._tree.query(targets)
+        sources, source_row = np.unique(start_nodes, return_inverse=True)
+        _, predecessors = dijkstra(
+            self._graph, directed=False, indices=sources, return_predecessors=True
+        )
+        paths = []
+        for row, start, node in zip(source_row, start_nodes, target_nodes, strict=True):
+            path = [node]
+            while path[-1] != start and predecessors[row, path[-1]] >= 0:
+                path.append(predecessors[row, path[-1]])
+            # A target outside the start's component: head straight for it.
+            paths.append(np.array(path[::-1]) if path[-1] == start else np.array([], int))
+        return paths
+
+    def _cut(self, polyline: np.ndarray) -> np.ndarray:
+        """Points ``spacing`` apart along ``polyline`` (its first point excluded, last kept)."""
+        lengths = np.linalg.norm(np.diff(polyline, axis=0), axis=-1)
+        along = np.concatenate(([0.0], np.cumsum(lengths)))
+        marks = np.arange(self.spacing, along[-1], self.spacing)
+        marks = np.append(marks, along[-1])
+        return np.stack([np.interp(marks, along, dim) for dim in polyline.T], axis=-1)
+
+    @torch.no_grad()
+    def plan(self, starts: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
+        """Waypoints from each start to its target ``[n, K, goal_dim]``.
+
+        Paths shorter than the longest are padded with their target, so each row ends with
+        its target repeated.
+
+        Args:
+            starts: goal features of the start states ``[n, goal_dim]``.
+            targets: targets ``[n, goal_dim]``.
+        """
+        if starts.shape != targets.shape or starts.shape[-1] != self.points.shape[-1]:
+            raise ValueError(
+                f"starts {tuple(starts.shape)} and targets {tuple(targets.shape)} must both be "
+                f"[n, {self.points.shape[-1]}]"
+            )
+        start_np = starts.detach().double().cpu().numpy()
+        target_np = targets.detach().double().cpu().numpy()
+        rows = []
+        for start, target, nodes in zip(
+            start_np, target_np, self._node_paths(start_np, target_np), strict=True
+        ):
+            polyline = np.concatenate(([start], self.points[nodes], [target]))
+            rows.append(self._cut(polyline))
+        length = max(len(row) for row in rows)
+        padded = np.stack(
+            [np.concatenate((r, np.repeat(r[-1:], length - len(r), 0))) for r in rows]
+        )
+        return torch.as_tensor(padded, dtype=targets.dtype, device=targets.device)
