@@ -39,7 +39,13 @@ from agrl.loggers import close_logger, make_logger
 from agrl.run_dirs import STAGE_DIR
 
 # Entries of the env config that only the learning stage reads.
-LEARN_ONLY_ENV_KEYS = ("success_threshold", "robot_frame_goal", "robot_frame_scale", "train_start")
+LEARN_ONLY_ENV_KEYS = (
+    "success_threshold",
+    "robot_frame_goal",
+    "robot_frame_scale",
+    "train_start",
+    "eval_waypoints",
+)
 
 
 @dataclass(frozen=True)

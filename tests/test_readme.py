@@ -17,10 +17,10 @@ def _snippets() -> list[str]:
 
 
 def test_the_section_has_its_snippets():
-    assert len(_snippets()) == 2
+    assert len(_snippets()) == 3
 
 
-@pytest.mark.parametrize("index", [0, 1])
+@pytest.mark.parametrize("index", [0, 1, 2])
 def test_readme_snippet_runs(index):
     exec(
         compile(_snippets()[index], f"README.md snippet {index}", "exec"),

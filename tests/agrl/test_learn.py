@@ -139,3 +139,15 @@ def test_her_with_a_buffer_that_would_wrap_is_refused(
     cfg = compose_config(*open_room, "learn.her=true", "learn.buffer_size=1000")
     with pytest.raises(ValueError, match="buffer_size >= learn.env_steps"):
         run_learn(cfg, _copy(room_run, tmp_path))
+
+
+def test_the_robot_frame_goal_is_scaled_by_the_env_config(room_run, open_room, compose_config):
+    from agrl.evaluate import make_goal_env
+    from agrl.modules import RobotFrameGoal
+
+    cfg = compose_config(*open_room, "env.robot_frame_scale=100")
+    env = make_goal_env(cfg, load_goal_model(room_run / "goal_model.pt"), 4, seed=0)
+    td = env.reset()
+    offset = (td["goal_state"] - td["state"][:, :2]).norm(dim=-1)
+    assert torch.allclose(td["observation"][:, -2:].norm(dim=-1), offset / 100.0, atol=1e-5)
+    assert [t.scale for t in env.transform if isinstance(t, RobotFrameGoal)] == [100.0]

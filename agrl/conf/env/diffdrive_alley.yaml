@@ -18,5 +18,8 @@ uniform_states: 432            # AGRL-'s sample count: the size of the original 
 success_threshold: 10.0        # evaluation: a target is reached within 10 units
 robot_frame_goal: true         # learning: append the decoded goal in the robot frame to the
                                # observation (the lever reference/learning-notes.md measured)
-robot_frame_scale: 600.0       # ... divided by this (the map size: about [-1, 1] everywhere)
+robot_frame_scale: 100.0       # ... divided by this (600, the map size, leaves near goals
+                               # within +-0.04 for 25 units: TD3 then fails to reach them)
 train_start: archive           # learning: episodes start from archived states (learn.start)
+eval_waypoints: true           # evaluation: also follow waypoints planned through the archive
+                               # (learn.waypoints; the eval_waypoints/... metrics)

@@ -27,7 +27,7 @@ eval_seed: 20240101            # their fixed seed: every run evaluates on the sa
 success_threshold: ${env.success_threshold}  # final distance counted as success
 waypoints:                     # also evaluate the policy following waypoints planned through the
                                # exploration archive (not in the paper; eval_waypoints/... metrics)
-  enabled: false
+  enabled: ${oc.select:env.eval_waypoints,false}  # on for the mobile robot (env config)
   link_radius: 8.0             # archive cells closer than this are linked (cells are >= 5 apart)
   spacing: 25.0                # path length between consecutive waypoints
   reach_radius: 15.0           # a waypoint is passed on coming this close
