@@ -65,7 +65,15 @@ def make_goal_env(
     goals = GoalTransform(goal_model, cfg.reward, seed=seed, sigma2=cfg.reward_sigma2)
     transforms = [goals, *([waypoints] if waypoints is not None else []), _policy_goal(goal_model)]
     if cfg.env.get("robot_frame_goal", False):
-        transforms.append(RobotFrameGoal(scale=cfg.env.get("robot_frame_scale", 600.0)))
+        # The mobile robot's goal in its heading frame; other robots' offset in goal features.
+        rotate = cfg.env.name == "diffdrive"
+        transforms.append(
+            RobotFrameGoal(
+                scale=cfg.env.get("robot_frame_scale", 600.0),
+                pose_key="state" if rotate else "achieved_goal",
+                rotate=rotate,
+            )
+        )
     return TransformedEnv(env, Compose(*transforms))
 
 
@@ -84,17 +92,23 @@ def _policy_goal(goal_model: GoalModel) -> ObservationNorm:
     )
 
 
+def waypoint_options(cfg: DictConfig) -> DictConfig | None:
+    """The env's waypoint-evaluation settings (``env.waypoints``) when enabled, else None."""
+    options = cfg.env.get("waypoints")
+    return options if options is not None and options.enabled else None
+
+
 class Evaluator:
     """Evaluates actors on a fixed set of held-out targets.
 
-    With ``learn.waypoints.enabled`` it also evaluates the actor following waypoints planned
+    With ``env.waypoints.enabled`` it also evaluates the actor following waypoints planned
     through the exploration archive (:class:`~agrl.modules.ArchivePlanner`,
     :class:`~agrl.modules.WaypointGoals`): an extension of the paper's protocol, reported
     apart from it.
 
     Args:
         cfg: the run config (``env``, ``reward``, ``learn.eval_targets``, ``learn.eval_seed``,
-            ``learn.success_threshold``, ``learn.waypoints``).
+            ``learn.success_threshold``, ``env.waypoints``).
         goal_model: the goal model the policy is conditioned through.
         archive_goals: the exploration archive's goal features (needed for waypoints).
 
@@ -115,13 +129,22 @@ class Evaluator:
         self.max_steps = int(self.base_env.max_steps)
         self.waypoint_env: TransformedEnv | None = None
         self.waypoints: torch.Tensor | None = None
-        if learn.waypoints.enabled:
+        options = waypoint_options(cfg)
+        if options is not None:
             if archive_goals is None:
-                raise ValueError("learn.waypoints.enabled=true needs the exploration archive")
-            self._plan(cfg, goal_model, archive_goals)
+                raise ValueError(
+                    "env.waypoints.enabled=true needs the exploration archive (pass "
+                    "archive_goals, or set env.waypoints.enabled=false)"
+                )
+            self._plan(cfg, options, goal_model, archive_goals)
 
-    def _plan(self, cfg: DictConfig, goal_model: GoalModel, archive_goals: torch.Tensor) -> None:
-        options = cfg.learn.waypoints
+    def _plan(
+        self,
+        cfg: DictConfig,
+        options: DictConfig,
+        goal_model: GoalModel,
+        archive_goals: torch.Tensor,
+    ) -> None:
         follower = WaypointGoals(goal_model, options.reach_radius)
         self.waypoint_env = make_goal_env(
             cfg, goal_model, len(self.targets), seed=cfg.learn.eval_seed, waypoints=follower
@@ -152,7 +175,7 @@ class Evaluator:
     ) -> tuple[EvalResult, TensorDict]:
         """Like calling the evaluator, the actor following the planned waypoints."""
         if self.waypoint_env is None:
-            raise ValueError("waypoints are not enabled (learn.waypoints.enabled=false)")
+            raise ValueError("waypoints are not enabled (env.waypoints.enabled=false)")
         return self._evaluate(self.waypoint_env, actor, env_steps)
 
     def _evaluate(

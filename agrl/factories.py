@@ -21,7 +21,7 @@ STAGE_KEYS = (
     "robot_frame_goal",
     "robot_frame_scale",
     "train_start",
-    "eval_waypoints",
+    "waypoints",
 )
 
 

@@ -46,6 +46,7 @@ class GoalRelabeler:
             if self.robot_frame is not None:
                 observation = batch.get((*prefix, "observation")).clone()
                 pose = batch.get((*prefix, self.robot_frame.pose_key))
-                observation[..., -2:] = self.robot_frame.relative_goal(pose, goal_state)
+                relative = self.robot_frame.relative_goal(pose, goal_state)
+                observation[..., -relative.shape[-1] :] = relative
                 batch.set_((*prefix, "observation"), observation)
         return self.goal.compute_reward(batch.get(("next", "achieved_goal")), code)

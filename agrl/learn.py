@@ -9,12 +9,13 @@ The recipe, top to bottom (every hyper-parameter is in ``agrl/conf/learn/td3.yam
    for the first ``warmup_frames``) into a ``TensorDictReplayBuffer``;
 4. after each batch, ``updates_per_step`` x frames TD3 updates (TorchRL's ``TD3Loss``);
 5. every ``eval_every`` env steps the deterministic policy is evaluated on held-out targets
-   (:class:`~agrl.evaluate.Evaluator`), and every ``checkpoint_every`` the whole training
+   (:class:`~agrl.evaluate.Evaluator`; with ``env.waypoints`` also following waypoints
+   planned through the exploration archive), and every ``checkpoint_every`` the whole training
    state is checkpointed atomically, so ``resume=true`` continues a killed run to the same
    numbers.
 
-Writes ``metrics.csv``, ``eval.json``, ``learning_curve.png``, ``trajectories.png`` and
-``checkpoints/``.
+Writes ``metrics.csv``, ``eval.json``, ``learning_curve.png``, ``trajectories.png``
+(and ``trajectories_waypoints.png``) and ``checkpoints/``.
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ from tqdm import tqdm
 from agrl.artifacts import replace_path, write_csv, write_json
 from agrl.discover import GOAL_MODEL_FILE
 from agrl.envs.plotting import save_figure, save_trajectories_png
-from agrl.evaluate import POLICY_GOAL, EvalResult, Evaluator, make_goal_env
+from agrl.evaluate import POLICY_GOAL, EvalResult, Evaluator, make_goal_env, waypoint_options
 from agrl.explore import ARCHIVE_DIR
 from agrl.her import GoalRelabeler
 from agrl.loggers import log_figures, log_metrics
@@ -91,7 +92,7 @@ def _archive(cfg: DictConfig, run_dir: Path) -> CellArchive | None:
     """The exploration archive, when training starts or evaluation waypoints need it."""
     if cfg.learn.start not in ("fixed", "archive"):
         raise ValueError(f"learn.start={cfg.learn.start!r}: expected 'fixed' or 'archive'")
-    if cfg.learn.start == "fixed" and not cfg.learn.waypoints.enabled:
+    if cfg.learn.start == "fixed" and waypoint_options(cfg) is None:
         return None
     return CellArchive.load(run_dir / ARCHIVE_DIR)
 
@@ -143,14 +144,16 @@ def _learning_curve(path: Path, rows: list[dict[str, float]], title: str) -> Non
     fig, (success_ax, distance_ax) = plt.subplots(1, 2, figsize=(11, 4.5))
     steps = [r["env_steps"] for r in rows]
     with_waypoints = WAYPOINT_METRIC_NAMES[0] in rows[0]
-    for prefix, name in (("eval/", "direct"), (WAYPOINT_PREFIX, "with waypoints")):
-        if prefix == WAYPOINT_PREFIX and not with_waypoints:
-            continue
+    evaluations = (("eval/", "direct", "C0"), (WAYPOINT_PREFIX, "with waypoints", "C1"))
+    for prefix, name, colour in evaluations[: 2 if with_waypoints else 1]:
         label = f" ({name})" if with_waypoints else ""
-        success_ax.plot(steps, [r[f"{prefix}success"] for r in rows], marker="o", label=name)
+        success = [r[f"{prefix}success"] for r in rows]
+        success_ax.plot(steps, success, marker="o", color=colour, label=name)
         for stat, style in (("median", "-"), ("mean", "--")):
             values = [r[f"{prefix}final_distance_{stat}"] for r in rows]
-            distance_ax.plot(steps, values, marker=".", ls=style, label=f"{stat}{label}")
+            distance_ax.plot(
+                steps, values, marker=".", ls=style, color=colour, label=f"{stat}{label}"
+            )
     success_ax.set_ylim(-0.02, 1.02)
     success_ax.set_ylabel("success on held-out targets")
     distance_ax.set_ylabel("final distance to the target")
@@ -264,7 +267,7 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
 
     columns = METRIC_NAMES
     evaluations = [("direct", evaluator, TRAJECTORY_FIGURE, "eval/", None)]
-    if learn.waypoints.enabled:
+    if evaluator.waypoints is not None:
         columns += WAYPOINT_METRIC_NAMES
         evaluations.append(
             (

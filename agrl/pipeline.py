@@ -44,7 +44,7 @@ LEARN_ONLY_ENV_KEYS = (
     "robot_frame_goal",
     "robot_frame_scale",
     "train_start",
-    "eval_waypoints",
+    "waypoints",
 )
 
 

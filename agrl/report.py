@@ -79,13 +79,21 @@ LABEL_KEYS = (
     "goal_space.kind",
     "reward",
 )
-# Final metrics (eval.json keys); metrics.csv holds each as "eval/<key>".
-FINAL_METRICS = ("success", "final_distance_median", "sum_sq_error")
+# Final metrics: their metrics.csv column and their path in eval.json.
+METRIC_SOURCES = {
+    "success": ("eval/success", ("success",)),
+    "final_distance_median": ("eval/final_distance_median", ("final_distance_median",)),
+    "sum_sq_error": ("eval/sum_sq_error", ("sum_sq_error",)),
+    "waypoints_success": ("eval_waypoints/success", ("waypoints", "success")),
+}
+FINAL_METRICS = ("success", "final_distance_median", "sum_sq_error")  # in every report
+OPTIONAL_METRICS = ("waypoints_success",)  # in reports where a run has them
 TESTED_METRICS = ("success", "sum_sq_error")
 METRIC_TITLES = {
     "success": "success rate",
     "final_distance_median": "final distance (median)",
     "sum_sq_error": "sum of squared errors",
+    "waypoints_success": "success following waypoints",
 }
 MIN_TEST_RUNS = 3  # below this a Mann-Whitney p-value says nothing
 BOOTSTRAP_RESAMPLES = 10_000
@@ -107,7 +115,7 @@ class Run:
         seed: its ``seed`` (``None`` when the config has none).
         config: its config flattened to dotted keys (``"goal_space.kind"``).
         curves: per final metric, the evaluated env steps and values (NaN rows dropped).
-        final: the final value of each of :data:`FINAL_METRICS` (``eval.json``, else the
+        final: the final value of each metric of :data:`METRIC_SOURCES` (``eval.json``, else the
             last ``metrics.csv`` row holding it); absent when the run has none.
         env_steps: env steps of the final evaluation (``None`` when unknown).
         exploration: final ``coverage`` and ``cells`` of ``coverage.csv`` and the numbers
@@ -342,8 +350,8 @@ def _read_metrics(path: Path) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         raise ReportError(f"{path}: no 'env_steps' column, not an agrl metrics.csv")
     steps = np.array([_float(r["env_steps"], path, "env_steps") for r in rows])
     columns = {
-        metric: np.array([_float(r.get(f"eval/{metric}"), path, metric) for r in rows])
-        for metric in FINAL_METRICS
+        metric: np.array([_float(r.get(column), path, column) for r in rows])
+        for metric, (column, _) in METRIC_SOURCES.items()
     }
     return steps, columns
 
@@ -385,9 +393,12 @@ def read_run(run_dir: str | Path) -> Run:
     eval_json = run_dir / "eval.json"
     if eval_json.is_file():
         data = _read_json(eval_json)
-        for metric in FINAL_METRICS:
-            if isinstance(data.get(metric), int | float) and math.isfinite(data[metric]):
-                final[metric] = float(data[metric])
+        for metric, (_, keys) in METRIC_SOURCES.items():
+            value = data
+            for key in keys:
+                value = value.get(key) if isinstance(value, dict) else None
+            if isinstance(value, int | float) and math.isfinite(value):
+                final[metric] = float(value)
         if isinstance(data.get("env_steps"), int | float):
             env_steps = data["env_steps"]
     if not final:
@@ -637,11 +648,14 @@ def _copy_atomic(source: Path, target: Path) -> Path:
 
 
 def _plot_curves(
-    path: Path, configurations: Sequence[Configuration], curves: dict[tuple[str, str], Curve]
+    path: Path,
+    configurations: Sequence[Configuration],
+    curves: dict[tuple[str, str], Curve],
+    metrics: Sequence[str],
 ) -> Path:
-    fig, axes = plt.subplots(1, len(FINAL_METRICS), figsize=(5 * len(FINAL_METRICS), 4))
+    fig, axes = plt.subplots(1, len(metrics), figsize=(5 * len(metrics), 4))
     colours = plt.cm.tab10(np.arange(len(configurations)) % 10)
-    for ax, metric in zip(axes, FINAL_METRICS):
+    for ax, metric in zip(axes, metrics):
         for colour, configuration in zip(colours, configurations):
             curve = curves[(configuration.label, metric)]
             if not len(curve.steps):
@@ -652,7 +666,8 @@ def _plot_curves(
         ax.set_title(METRIC_TITLES[metric])
         ax.set_xlabel("env steps")
         ax.grid(alpha=0.3)
-    axes[0].set_ylim(-0.02, 1.02)
+        if metric.endswith("success"):
+            ax.set_ylim(-0.02, 1.02)
     handles, names = axes[0].get_legend_handles_labels()
     if handles:
         fig.legend(handles, names, loc="lower center", ncol=min(3, len(names)), frameon=False)
@@ -712,7 +727,7 @@ def _markdown(report: Report, figures: dict[str, dict[str, str]], n_runs: int) -
         out += ["Skipped (no metrics.csv): " + ", ".join(f"`{p}`" for p in report.skipped), ""]
     out += ["## Learning curves", "", "![learning curves](learning_curves.png)", ""]
     out += ["## Final performance", "", "From `eval.json` (else the last `metrics.csv` row).", ""]
-    for metric in FINAL_METRICS:
+    for metric in dict.fromkeys(s.metric for s in report.final):
         rows = [s for s in report.final if s.metric == metric]
         out += [
             f"### {METRIC_TITLES[metric]} (`{metric}`)",
@@ -825,21 +840,23 @@ def run_report(
     if not runs:
         raise ReportError(f"no run with {METRICS_FILE} in " + ", ".join(map(str, paths)))
     configurations = group_runs(runs, group_by)
+    optional = [m for m in OPTIONAL_METRICS if any(m in run.final for run in runs)]
+    metrics = (*FINAL_METRICS, *optional)
     curves = {
         (c.label, metric): learning_curve(c.runs, metric)
         for c in configurations
-        for metric in FINAL_METRICS
+        for metric in metrics
     }
-    final = tuple(final_stats(c, m) for c in configurations for m in FINAL_METRICS)
+    final = tuple(final_stats(c, m) for c in configurations for m in metrics)
     tests = tuple(
         mann_whitney(a, b, metric)
-        for metric in TESTED_METRICS
+        for metric in (*TESTED_METRICS, *optional)
         for a, b in itertools.combinations(configurations, 2)
     )
     has_exploration = any(run.exploration for run in runs)
     exploration = tuple(exploration_stats(c) for c in configurations) if has_exploration else ()
 
-    files = [_plot_curves(out_dir / "learning_curves.png", configurations, curves)]
+    files = [_plot_curves(out_dir / "learning_curves.png", configurations, curves, metrics)]
     files.append(
         write_csv(
             out_dir / "final_performance.csv",

@@ -28,9 +28,14 @@ from torchrl.envs import Transform
 class RobotFrameGoal(Transform):
     """Appends ``R(-theta) (goal_xy - robot_xy) / scale`` to ``observation_key``.
 
+    With ``rotate=False`` it appends the plain offset ``(goal - pose) / scale`` over all goal
+    features instead (the arm: the joint-space error, ``pose_key="achieved_goal"``).
+
     Args:
-        scale: divides the offset (the map size keeps it in about [-1, 1]).
-        pose_key: the robot pose ``(x, y, theta)``.
+        scale: divides the offset (units per unit of input: small enough that goals a few
+            steps away still give inputs far from 0).
+        pose_key: the robot pose ``(x, y, theta)`` (with ``rotate=False``: goal features).
+        rotate: express the offset in the robot's heading frame (the mobile robot).
         goal_state_key: the decoded goal ``(x, y)`` (written by the goal transform).
         observation_key: the policy observation to extend.
     """
@@ -41,15 +46,20 @@ class RobotFrameGoal(Transform):
         pose_key: str = "state",
         goal_state_key: str = "goal_state",
         observation_key: str = "observation",
+        rotate: bool = True,
     ) -> None:
         super().__init__(in_keys=[pose_key, goal_state_key], out_keys=[observation_key])
         self.scale = float(scale)
+        self.rotate = bool(rotate)
         self.pose_key = pose_key
         self.goal_state_key = goal_state_key
         self.observation_key = observation_key
 
     def relative_goal(self, pose: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
-        """The goal's offset in the robot frame, ``[..., 2]``."""
+        """The goal's offset in the robot frame ``[..., 2]`` (``rotate=False``: the offset
+        ``[..., goal_dim]``)."""
+        if not self.rotate:
+            return (goal - pose) / self.scale
         offset = (goal[..., :2] - pose[..., :2]) / self.scale
         cos, sin = pose[..., 2].cos(), pose[..., 2].sin()
         dx, dy = offset.unbind(-1)
@@ -69,7 +79,8 @@ class RobotFrameGoal(Transform):
 
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:
         spec = observation_spec[self.observation_key]
-        shape = (*spec.shape[:-1], spec.shape[-1] + 2)
+        width = 2 if self.rotate else observation_spec[self.goal_state_key].shape[-1]
+        shape = (*spec.shape[:-1], spec.shape[-1] + width)
         observation_spec[self.observation_key] = Unbounded(
             shape=shape, dtype=spec.dtype, device=spec.device
         )

@@ -24,7 +24,7 @@ def test_td3_learns_to_reach_goals_in_an_open_room(room_run, open_room, compose_
         "learn.env_steps=17280",
         "learn.updates_per_step=0.5",
         "learn.eval_every=8640",
-        "learn.waypoints.enabled=true",
+        "env.waypoints.enabled=true",
     )
     result = run_learn(cfg, run_dir)
     archive = CellArchive.load(run_dir / "archive").goals
@@ -81,12 +81,18 @@ def test_resume_after_an_interruption_reproduces_the_uninterrupted_run(
 def test_evaluation_targets_are_fixed_held_out_valid_states(room_run, open_room, compose_config):
     cfg = compose_config(*open_room)
     goal_model = load_goal_model(room_run / "goal_model.pt")
-    first, second = Evaluator(cfg, goal_model), Evaluator(cfg, goal_model)
+    archive = CellArchive.load(room_run / "archive").goals
+    first, second = Evaluator(cfg, goal_model, archive), Evaluator(cfg, goal_model, archive)
     assert torch.equal(first.targets, second.targets)
     assert first.base_env.is_valid_goal(first.targets).all()
-    archive = CellArchive.load(room_run / "archive").goals
     assert not (first.targets[:, None] == archive[None]).all(-1).any()
     assert torch.allclose(first.codes, goal_model.encode(first.targets))
+    # the waypoint evaluation runs on the same targets, and ends each plan with its target
+    assert torch.equal(first.waypoints[:, -1], first.targets)
+    with pytest.raises(ValueError, match="needs the exploration archive"):
+        Evaluator(cfg, goal_model)
+    plain = Evaluator(compose_config(*open_room, "env.waypoints.enabled=false"), goal_model)
+    assert plain.waypoints is None and plain.waypoint_env is None
 
 
 def test_her_relabelling_rederives_every_goal_input(room_run, open_room, compose_config):

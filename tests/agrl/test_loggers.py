@@ -43,7 +43,10 @@ def test_wandb_runs_offline_without_a_key(tmp_path, tiny, monkeypatch):
     head = records.read_bytes()[:20_000]  # the run record comes first
     assert b"tiny-seed0" in head and b"test/tiny" in head  # run name, group (recipe/label)
     images = {p.name.rsplit("_", 2)[0] for p in offline_run.rglob("*.png")}
-    assert images == {"exploration", "goal_space", "learning_curve", "trajectories"}
+    assert images == {
+        *("exploration", "goal_space", "learning_curve", "trajectories"),
+        "trajectories_waypoints",
+    }
 
 
 @pytest.mark.parametrize("backend", ["tensorboard"])

@@ -253,3 +253,37 @@ def test_a_non_number_in_metrics_is_an_error(tmp_path):
     (run / "metrics.csv").write_text("env_steps,eval/success\n100,high\n")
     with pytest.raises(ReportError, match="'high', not a number"):
         run_report([run], tmp_path / "out")
+
+
+def test_waypoint_success_is_reported_when_runs_have_it(tmp_path):
+    root = two_configurations(tmp_path / "runs")
+    assert {s.metric for s in run_report([root], tmp_path / "plain").final} == {
+        "success",
+        "final_distance_median",
+        "sum_sq_error",
+    }
+    for i, seed in enumerate((0, 1, 2)):
+        run = root / f"vae_{seed}"
+        data = json.loads((run / "eval.json").read_text())
+        data["waypoints"] = {"success": 0.9 + i / 100}
+        (run / "eval.json").write_text(json.dumps(data))
+    report = run_report([root], tmp_path / "out")
+    assert stats(report, "goal_space.kind=vae", "waypoints_success").median == pytest.approx(0.91)
+    assert stats(report, "goal_space.kind=vqvae", "waypoints_success").n == 0
+    assert (
+        "success following waypoints (`waypoints_success`)"
+        in (tmp_path / "out" / "report.md").read_text()
+    )
+
+
+def test_waypoint_success_curves_come_from_metrics_csv(tmp_path):
+    run = write_run(tmp_path / "runs" / "a", 0)
+    rows = list(csv.reader((run / "metrics.csv").read_text().splitlines()))
+    rows[0].append("eval_waypoints/success")
+    for row, value in zip(rows[1:], ("0.1", "0.6", "0.95")):
+        row.append(value)
+    (run / "metrics.csv").write_text("\n".join(",".join(r) for r in rows) + "\n")
+    report = run_report([tmp_path / "runs"], tmp_path / "out")
+    curve = report.curves[("all runs", "waypoints_success")]
+    assert list(curve.median) == [0.1, 0.6, 0.95]
+    assert stats(report, "all runs", "waypoints_success").median == 0.95

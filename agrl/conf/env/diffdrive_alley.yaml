@@ -21,5 +21,13 @@ robot_frame_goal: true         # learning: append the decoded goal in the robot 
 robot_frame_scale: 100.0       # ... divided by this (600, the map size, leaves near goals
                                # within +-0.04 for 25 units: TD3 then fails to reach them)
 train_start: archive           # learning: episodes start from archived states (learn.start)
-eval_waypoints: true           # evaluation: also follow waypoints planned through the archive
-                               # (learn.waypoints; the eval_waypoints/... metrics)
+waypoints:                     # evaluation: also follow waypoints planned through the exploration
+                               # archive (agrl.modules.ArchivePlanner; not in the paper;
+                               # the eval_waypoints/... metrics). Goal-feature units.
+  enabled: true
+  link_radius: 8.0             # archive cells closer than this are linked (cells are >= 5 apart)
+  spacing: 25.0                # path length between consecutive waypoints
+  reach_radius: 15.0           # a waypoint is passed on coming this close
+  clearance_radius: 15.0       # a cell's density: its neighbours within this distance ...
+  clearance_weight: 5.0        # ... and links through sparse cells (the borders of explored
+                               # space, against obstacles) cost 1 + weight (1 - density)^2 times more

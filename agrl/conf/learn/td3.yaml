@@ -25,13 +25,4 @@ eval_every: 200000             # env steps between evaluations on the held-out t
 eval_targets: 200              # held-out targets from env.sample_valid_goals (never the archive)
 eval_seed: 20240101            # their fixed seed: every run evaluates on the same targets
 success_threshold: ${env.success_threshold}  # final distance counted as success
-waypoints:                     # also evaluate the policy following waypoints planned through the
-                               # exploration archive (not in the paper; eval_waypoints/... metrics)
-  enabled: ${oc.select:env.eval_waypoints,false}  # on for the mobile robot (env config)
-  link_radius: 8.0             # archive cells closer than this are linked (cells are >= 5 apart)
-  spacing: 25.0                # path length between consecutive waypoints
-  reach_radius: 15.0           # a waypoint is passed on coming this close
-  clearance_radius: 15.0       # a cell's density: its neighbours within this distance ...
-  clearance_weight: 5.0        # ... and links through sparse cells (the borders of explored
-                               # space, against obstacles) cost 1 + weight (1 - density)^2 times more
 checkpoint_every: 400000       # env steps between atomic checkpoints (resume=true continues)
