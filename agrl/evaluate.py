@@ -65,13 +65,14 @@ def make_goal_env(
     goals = GoalTransform(goal_model, cfg.reward, seed=seed, sigma2=cfg.reward_sigma2)
     transforms = [goals, *([waypoints] if waypoints is not None else []), _policy_goal(goal_model)]
     if cfg.env.get("robot_frame_goal", False):
-        # The mobile robot's goal in its heading frame; other robots' offset in goal features.
-        rotate = cfg.env.name == "diffdrive"
+        # In the heading frame of envs that declare a pose with a heading (the mobile robot);
+        # elsewhere the plain offset in goal features (the arm's joint-space error).
+        heading = getattr(env, "heading_pose_key", None)
         transforms.append(
             RobotFrameGoal(
                 scale=cfg.env.get("robot_frame_scale", 600.0),
-                pose_key="state" if rotate else "achieved_goal",
-                rotate=rotate,
+                pose_key=heading or "achieved_goal",
+                rotate=heading is not None,
             )
         )
     return TransformedEnv(env, Compose(*transforms))

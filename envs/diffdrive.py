@@ -68,6 +68,8 @@ class DiffDriveEnv(EnvBase):
 
     _supports_set_state = True
     goal_dim = 2
+    #: the entry holding ``(x, y, theta)``: goals relative to the robot are taken in its frame
+    heading_pose_key = "state"
 
     def __init__(
         self,

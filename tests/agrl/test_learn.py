@@ -157,3 +157,17 @@ def test_the_robot_frame_goal_is_scaled_by_the_env_config(room_run, open_room, c
     offset = (td["goal_state"] - td["state"][:, :2]).norm(dim=-1)
     assert torch.allclose(td["observation"][:, -2:].norm(dim=-1), offset / 100.0, atol=1e-5)
     assert [t.scale for t in env.transform if isinstance(t, RobotFrameGoal)] == [100.0]
+
+
+def test_the_arm_gets_its_joint_space_error_as_the_relative_goal(compose_config):
+    from agrl.evaluate import make_goal_env
+    from agrl.modules import GaussianVAE
+
+    cfg = compose_config(
+        "env=arm_capsule", "+env.robot_frame_goal=true", "+env.robot_frame_scale=0.5"
+    )
+    goal_model = GaussianVAE(goal_dim=7, latent_dim=1)
+    goal_model.fit_statistics(torch.rand(100, 7))
+    td = make_goal_env(cfg, goal_model, 2, seed=0).reset()
+    offset = (td["goal_state"] - td["achieved_goal"]) / 0.5
+    assert torch.allclose(td["observation"][:, 7:], offset, atol=1e-5)
