@@ -2,8 +2,9 @@
 
 The targets come from the env's ``sample_valid_goals`` with a fixed seed (the same for every
 run, never the training archive). The policy is given the target's encoding (VAE encoder
-mean, VQ-VAE nearest code, the raw target for the identity model); distances are measured
-to the true target, in goal-feature units.
+mean, VQ-VAE nearest code, the raw target for the identity model) and nothing else about
+it: inputs derived from the goal (the robot-frame goal) use the code's decoded mean, as in
+training. Distances are measured to the true target, in goal-feature units.
 """
 
 from __future__ import annotations
@@ -49,6 +50,20 @@ class EvalResult:
         """The metrics under their ``eval/...`` names (``prefix`` + field name)."""
         values = dataclasses.asdict(self)
         return {f"{prefix}{k}": float(v) for k, v in values.items() if k != "env_steps"}
+
+
+@dataclass(frozen=True)
+class TargetReconstruction:
+    """How well the goal space expresses the held-out targets: the ceiling of the success
+    of a policy that reaches exactly the decoded goals it is given.
+
+    Attributes:
+        success: fraction of targets whose code decodes within ``success_threshold``.
+        distance_median: median distance between a target and its code's decoded mean.
+    """
+
+    success: float
+    distance_median: float
 
 
 def make_goal_env(
@@ -107,6 +122,9 @@ class Evaluator:
     :class:`~agrl.modules.WaypointGoals`): an extension of the paper's protocol, reported
     apart from it.
 
+    ``reconstruction`` (a :class:`TargetReconstruction`) says how many targets the goal
+    space can express at all: a policy given a target's code aims at its decoded mean.
+
     Args:
         cfg: the run config (``env``, ``reward``, ``learn.eval_targets``, ``learn.eval_seed``,
             ``learn.success_threshold``, ``env.waypoints``).
@@ -125,8 +143,15 @@ class Evaluator:
         generator = torch.Generator(device=self.env.device).manual_seed(learn.eval_seed)
         self.targets = self.base_env.sample_valid_goals(learn.eval_targets, generator)
         with torch.no_grad():
-            self.codes = goal_model.encode(self.targets.to(goal_model.device)).to(self.env.device)
+            codes = goal_model.encode(self.targets.to(goal_model.device))
+            decoded = goal_model.decode(codes)[0].to(self.targets)
+        self.codes = codes.to(self.env.device)
         self.threshold = float(learn.success_threshold)
+        error = (decoded - self.targets).norm(dim=-1)
+        self.reconstruction = TargetReconstruction(
+            success=float((error <= self.threshold).float().mean()),
+            distance_median=float(error.median()),
+        )
         self.max_steps = int(self.base_env.max_steps)
         self.waypoint_env: TransformedEnv | None = None
         self.waypoints: torch.Tensor | None = None
@@ -183,7 +208,8 @@ class Evaluator:
         self, env: TransformedEnv, actor: TensorDictModule, env_steps: int
     ) -> tuple[EvalResult, TensorDict]:
         n = len(self.targets)
-        start = TensorDict({"goal": self.codes, "goal_state": self.targets}, batch_size=[n])
+        # Only the code: the goal transform decodes "goal_state" from it, as in training.
+        start = TensorDict({"goal": self.codes}, batch_size=[n])
         td = env.reset(start)
         with set_exploration_type(ExplorationType.DETERMINISTIC):
             rollout = env.rollout(

@@ -37,7 +37,14 @@ from tqdm import tqdm
 from agrl.artifacts import replace_path, write_csv, write_json
 from agrl.discover import GOAL_MODEL_FILE
 from agrl.envs.plotting import save_figure, save_trajectories_png
-from agrl.evaluate import POLICY_GOAL, EvalResult, Evaluator, make_goal_env, waypoint_options
+from agrl.evaluate import (
+    POLICY_GOAL,
+    EvalResult,
+    Evaluator,
+    TargetReconstruction,
+    make_goal_env,
+    waypoint_options,
+)
 from agrl.explore import ARCHIVE_DIR
 from agrl.her import GoalRelabeler
 from agrl.loggers import log_figures, log_metrics
@@ -140,8 +147,16 @@ def _mean_losses(losses: list) -> dict[str, float]:
     return means
 
 
-def _learning_curve(path: Path, rows: list[dict[str, float]], title: str) -> None:
+def _learning_curve(
+    path: Path, rows: list[dict[str, float]], title: str, ceiling: TargetReconstruction
+) -> None:
     fig, (success_ax, distance_ax) = plt.subplots(1, 2, figsize=(11, 4.5))
+    success_ax.axhline(
+        ceiling.success,
+        ls=":",
+        color="grey",
+        label="targets the goal space decodes within the threshold",
+    )
     steps = [r["env_steps"] for r in rows]
     with_waypoints = WAYPOINT_METRIC_NAMES[0] in rows[0]
     evaluations = (("eval/", "direct", "C0"), (WAYPOINT_PREFIX, "with waypoints", "C1"))
@@ -158,8 +173,7 @@ def _learning_curve(path: Path, rows: list[dict[str, float]], title: str) -> Non
     success_ax.set_ylabel("success on held-out targets")
     distance_ax.set_ylabel("final distance to the target")
     distance_ax.legend()
-    if with_waypoints:
-        success_ax.legend()
+    success_ax.legend(fontsize="small")
     for ax in (success_ax, distance_ax):
         ax.set_xlabel("env steps")
         ax.grid(alpha=0.3)
@@ -341,9 +355,10 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
     summary = dataclasses.asdict(result)
     if "waypoints" in results:
         summary["waypoints"] = dataclasses.asdict(results["waypoints"])
+    summary["target_reconstruction"] = dataclasses.asdict(evaluator.reconstruction)
     write_json(run_dir / EVAL_JSON, summary)
     title = f"{cfg.goal_space.kind} goals, {cfg.reward} reward"
-    _learning_curve(run_dir / CURVE_FIGURE, progress.rows, title)
+    _learning_curve(run_dir / CURVE_FIGURE, progress.rows, title, evaluator.reconstruction)
     figures = [
         CURVE_FIGURE,
         TRAJECTORY_FIGURE,

@@ -1,10 +1,11 @@
 """Waypoints handed to a goal-conditioned policy one after the other, as a TorchRL transform.
 
 Placed after a :class:`~agrl.modules.GoalTransform`, it replaces the episode's goal by each
-sub-env's current waypoint (its code under ``"goal"``, the waypoint itself under
-``"goal_state"``) and moves on to the next waypoint once the robot is within ``reach_radius``
-of it; the last waypoint is the target and is kept to the end. Transforms after it (the
-policy's goal normalisation, :class:`~agrl.modules.RobotFrameGoal`) see the current waypoint.
+sub-env's current waypoint (its code under ``"goal"``, the code's decoded mean under
+``"goal_state"``, as in training) and moves on to the next waypoint once the robot is within
+``reach_radius`` of it; the last waypoint is the target and is kept to the end. Transforms
+after it (the policy's goal normalisation, :class:`~agrl.modules.RobotFrameGoal`) see the
+current waypoint.
 The rewards the goal transform writes stay those of the previous waypoint: this is a
 transform for evaluation, not for training.
 
@@ -40,7 +41,7 @@ class WaypointGoals(Transform):
         reach_radius: distance (goal-feature units) at which a waypoint counts as reached.
         achieved_goal_key: the goal features the env writes.
         goal_key: the goal code.
-        goal_state_key: the goal in goal-feature units.
+        goal_state_key: the decoded goal in goal-feature units.
 
     Raises:
         ValueError: a non-positive ``reach_radius``; at reset, waypoints that were not set or
@@ -65,6 +66,7 @@ class WaypointGoals(Transform):
         self.goal_state_key = goal_state_key
         self.waypoints: torch.Tensor | None = None
         self._codes: torch.Tensor | None = None
+        self._decoded: torch.Tensor | None = None
         self._index: torch.Tensor | None = None
 
     @torch.no_grad()
@@ -78,6 +80,7 @@ class WaypointGoals(Transform):
             )
         self.waypoints = waypoints
         self._codes = self.goal_model.encode(waypoints.to(self.goal_model.device))
+        self._decoded = self.goal_model.decode(self._codes)[0]
 
     def _current(self, values: torch.Tensor) -> torch.Tensor:
         """The entry of ``values`` ``[*batch, K, dim]`` at each sub-env's waypoint index."""
@@ -87,7 +90,7 @@ class WaypointGoals(Transform):
     def _write(self, tensordict: TensorDictBase) -> TensorDictBase:
         device = tensordict.device
         tensordict.set(self.goal_key, self._current(self._codes).to(device))
-        tensordict.set(self.goal_state_key, self._current(self.waypoints).to(device))
+        tensordict.set(self.goal_state_key, self._current(self._decoded).to(device))
         return tensordict
 
     def _reset(

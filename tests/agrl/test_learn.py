@@ -1,3 +1,4 @@
+import dataclasses
 import json
 import shutil
 
@@ -41,6 +42,7 @@ def test_td3_learns_to_reach_goals_in_an_open_room(room_run, open_room, compose_
     assert [int(r["env_steps"]) for r in rows] == [8640, 17280]
     summary = json.loads((run_dir / "eval.json").read_text())
     assert summary["n_targets"] == summary["waypoints"]["n_targets"] == 64
+    assert summary["target_reconstruction"] == dataclasses.asdict(evaluator.reconstruction)
     # following waypoints planned through the archive also beats chance (straight lines here)
     assert float(rows[-1]["eval_waypoints/success"]) == summary["waypoints"]["success"]
     assert summary["waypoints"]["success"] >= baseline.success + 0.15
@@ -93,6 +95,27 @@ def test_evaluation_targets_are_fixed_held_out_valid_states(room_run, open_room,
         Evaluator(cfg, goal_model)
     plain = Evaluator(compose_config(*open_room, "env.waypoints.enabled=false"), goal_model)
     assert plain.waypoints is None and plain.waypoint_env is None
+
+
+def test_evaluation_gives_the_policy_only_the_targets_code(room_run, open_room, compose_config):
+    cfg = compose_config(*open_room, "env.waypoints.enabled=false")
+    goal_model = load_goal_model(room_run / "goal_model.pt")
+    evaluator = Evaluator(cfg, goal_model)
+    seen = []
+
+    def still(goal_state):
+        seen.append(goal_state.clone())
+        return torch.zeros(len(goal_state), 2)
+
+    evaluator(TensorDictModule(still, in_keys=["goal_state"], out_keys=["action"]), 0)
+    with torch.no_grad():
+        decoded = goal_model.decode(evaluator.codes)[0]
+    # the goal-derived inputs (the robot-frame goal) come from the decoded code, as in training
+    assert torch.allclose(seen[0], decoded) and not torch.allclose(seen[0], evaluator.targets)
+    error = (decoded - evaluator.targets).norm(dim=-1)
+    within = float((error <= evaluator.threshold).float().mean())
+    assert evaluator.reconstruction.success == pytest.approx(within)
+    assert evaluator.reconstruction.distance_median == pytest.approx(float(error.median()))
 
 
 def test_her_relabelling_rederives_every_goal_input(room_run, open_room, compose_config):
