@@ -6,7 +6,7 @@ defaults:
   - learn: td3
   - logger: csv                # csv | wandb | none (metric streams; metrics.csv is always written)
   - _self_
-  # Per-robot settings of the original code (e.g. the arm's 1-D latent), when they exist.
+  # Per-robot settings (the corridor maps' VAE; the arm's VAE, reward and HER), when they exist.
   - optional tuning: ${env}_${goal_space}
 
 reward: mse                    # mse: -||s - mu_s(z)||^2 (paper eq. 7) | log: log q(s|z) (eq. 6)

@@ -56,6 +56,33 @@ def test_the_whole_pipeline_on_the_arm(tmp_path):
     assert evaluation["n_targets"] == 16 and 0.0 <= evaluation["success"] <= 1.0
 
 
+def test_the_arm_learns_with_its_own_defaults_unless_overridden(compose_config):
+    for goal_space in ("vae", "joint"):
+        cfg = compose_config("env=arm_capsule", f"goal_space={goal_space}")
+        assert (cfg.reward, cfg.reward_sigma2, cfg.learn.her) == ("exp", 0.2, True)
+        assert cfg.env.robot_frame_goal and cfg.env.robot_frame_scale == 0.5
+    vae = compose_config("env=arm_capsule").goal_space.model
+    assert (vae.latent_dim, vae.normalize) == (7, True)
+    assert compose_config("env=arm_capsule", "reward=mse").reward == "mse"
+    mobile = compose_config()  # the paper's settings
+    assert mobile.reward == "mse" and not mobile.learn.her
+    assert mobile.goal_space.model.latent_dim == 2
+
+
+@pytest.mark.slow
+def test_the_arm_goal_space_expresses_the_held_out_targets(tmp_path):
+    from agrl.envs import BatchedArmEnv
+
+    run_dir = tmp_path / "arm"
+    for stage in ("explore", "discover"):
+        assert main([stage, f"run_dir={run_dir}", "env=arm_capsule"]) == 0
+    model = load_goal_model(run_dir / "goal_model.pt")
+    targets = BatchedArmEnv().sample_valid_goals(200, torch.Generator().manual_seed(20240101))
+    with torch.no_grad():
+        error = (model.decode(model.encode(targets))[0] - targets).norm(dim=-1)
+    assert (error <= 0.1).float().mean() >= 0.9  # the original's 1-D latent: 1 %
+
+
 def test_bad_command_lines_exit_2(tmp_path, capsys):
     assert main(["fly"]) == CONFIG_ERROR
     assert main(["explore", "env=mars", f"run_dir={tmp_path}"]) == CONFIG_ERROR

@@ -186,9 +186,7 @@ def test_the_arm_gets_its_joint_space_error_as_the_relative_goal(compose_config)
     from agrl.evaluate import make_goal_env
     from agrl.modules import GaussianVAE
 
-    cfg = compose_config(
-        "env=arm_capsule", "+env.robot_frame_goal=true", "+env.robot_frame_scale=0.5"
-    )
+    cfg = compose_config("env=arm_capsule")  # on by default, divided by 0.5 rad
     goal_model = GaussianVAE(goal_dim=7, latent_dim=1)
     goal_model.fit_statistics(torch.rand(100, 7))
     td = make_goal_env(cfg, goal_model, 2, seed=0).reset()

@@ -11,4 +11,7 @@ cell:                          # Go-Explore archive rule (goal features: the 7 j
   threshold: 0.15              # 870 cells cover the whole capsule height by 200k steps
 uniform_states: 1870           # AGRL-'s sample count (the Go-Explore archive at 500k steps)
 success_threshold: 0.1         # evaluation: a target is reached within 0.1 rad (joint-space L2)
+robot_frame_goal: true         # learning: append the joint-space error (decoded goal - joints)
+                               # to the observation (RobotFrameGoal(rotate=False))
+robot_frame_scale: 0.5         # ... divided by this (rad)
 train_start: fixed             # learning: episodes start from q0 (the arm has no start pool)
