@@ -20,7 +20,14 @@ from torchrl.envs import Compose, EnvBase, ObservationNorm, TransformedEnv
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from agrl.factories import make_env
-from agrl.modules import ArchivePlanner, GoalModel, GoalTransform, RobotFrameGoal, WaypointGoals
+from agrl.modules import (
+    ArchivePlanner,
+    GoalModel,
+    GoalTransform,
+    RobotFrameGoal,
+    WaypointGoals,
+    reconstruction_distances,
+)
 
 POLICY_GOAL = "policy_goal"  # the goal code as the actor and critics see it
 
@@ -143,11 +150,9 @@ class Evaluator:
         generator = torch.Generator(device=self.env.device).manual_seed(learn.eval_seed)
         self.targets = self.base_env.sample_valid_goals(learn.eval_targets, generator)
         with torch.no_grad():
-            codes = goal_model.encode(self.targets.to(goal_model.device))
-            decoded = goal_model.decode(codes)[0].to(self.targets)
-        self.codes = codes.to(self.env.device)
+            self.codes = goal_model.encode(self.targets.to(goal_model.device)).to(self.env.device)
         self.threshold = float(learn.success_threshold)
-        error = (decoded - self.targets).norm(dim=-1)
+        error = reconstruction_distances(goal_model, self.targets)
         self.reconstruction = TargetReconstruction(
             success=float((error <= self.threshold).float().mean()),
             distance_median=float(error.median()),

@@ -21,6 +21,7 @@ from agrl.modules.goal_metrics import GoalModelMetrics as GoalModelMetrics
 from agrl.modules.goal_metrics import GoalSpaceGeometry as GoalSpaceGeometry
 from agrl.modules.goal_metrics import goal_model_metrics as goal_model_metrics
 from agrl.modules.goal_metrics import kl_to_prior as kl_to_prior
+from agrl.modules.goal_metrics import reconstruction_distances as reconstruction_distances
 from agrl.modules.goal_metrics import reconstruction_error as reconstruction_error
 from agrl.modules.goal_model import GoalModel as GoalModel
 from agrl.modules.goal_model_io import load_goal_model as load_goal_model

@@ -65,11 +65,17 @@ class GoalModelMetrics:
 
 
 @torch.no_grad()
-def reconstruction_error(model: GoalModel, goal_features: torch.Tensor) -> float:
-    """Mean Euclidean distance between goals ``[n, goal_dim]`` and ``decode(encode(goals))``."""
+def reconstruction_distances(model: GoalModel, goal_features: torch.Tensor) -> torch.Tensor:
+    """Euclidean distance ``[n]`` between each goal ``[n, goal_dim]`` and the decoder mean of
+    its code, ``decode(encode(goal))``."""
     goals = check_goal_batch(goal_features, model.goal_dim).to(model.device, model.dtype)
     mean, _ = model.decode(model.encode(goals))
-    return float((mean - goals).norm(dim=-1).mean())
+    return (mean - goals).norm(dim=-1)
+
+
+def reconstruction_error(model: GoalModel, goal_features: torch.Tensor) -> float:
+    """Mean of :func:`reconstruction_distances` over goals ``[n, goal_dim]``."""
+    return float(reconstruction_distances(model, goal_features).mean())
 
 
 @torch.no_grad()
