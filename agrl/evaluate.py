@@ -127,7 +127,9 @@ class Evaluator:
     With ``env.waypoints.enabled`` it also evaluates the actor following waypoints planned
     through the exploration archive (:class:`~agrl.modules.ArchivePlanner`,
     :class:`~agrl.modules.WaypointGoals`): an extension of the paper's protocol, reported
-    apart from it.
+    apart from it. The planner, like the policy, knows each target only through its code: it
+    plans to the code's decoded mean, so planner and policy together are an agent given
+    nothing but the target's encoding.
 
     ``reconstruction`` (a :class:`TargetReconstruction`) says how many targets the goal
     space can express at all: a policy given a target's code aims at its decoded mean.
@@ -188,7 +190,10 @@ class Evaluator:
             clearance_weight=options.clearance_weight,
         )
         starts = self.base_env.reset()["achieved_goal"]
-        self.waypoints = planner.plan(starts, self.targets)
+        # The planner, like the policy, knows the target only through its code.
+        with torch.no_grad():
+            decoded, _ = goal_model.decode(self.codes.to(goal_model.device))
+        self.waypoints = planner.plan(starts, decoded.to(starts))
         follower.set_waypoints(self.waypoints)
 
     @property

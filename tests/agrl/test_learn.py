@@ -89,8 +89,11 @@ def test_evaluation_targets_are_fixed_held_out_valid_states(room_run, open_room,
     assert first.base_env.is_valid_goal(first.targets).all()
     assert not (first.targets[:, None] == archive[None]).all(-1).any()
     assert torch.allclose(first.codes, goal_model.encode(first.targets))
-    # the waypoint evaluation runs on the same targets, and ends each plan with its target
-    assert torch.equal(first.waypoints[:, -1], first.targets)
+    # the waypoint evaluation runs on the same targets; the planner, like the policy, knows
+    # each target only through its code: every plan ends at the code's decoded mean
+    decoded, _ = goal_model.decode(first.codes)
+    assert torch.allclose(first.waypoints[:, -1], decoded)
+    assert not torch.allclose(first.waypoints[:, -1], first.targets)
     with pytest.raises(ValueError, match="needs the exploration archive"):
         Evaluator(cfg, goal_model)
     plain = Evaluator(compose_config(*open_room, "env.waypoints.enabled=false"), goal_model)
