@@ -23,6 +23,7 @@ from __future__ import annotations
 import dataclasses
 import shutil
 import time
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -107,9 +108,26 @@ def _archive(cfg: DictConfig, run_dir: Path) -> CellArchive | None:
 def _start_states(cfg: DictConfig, archive: CellArchive | None, env: Any) -> None:
     if cfg.learn.start == "fixed":
         return
-    if not hasattr(env.base_env, "set_start_states"):
-        raise ValueError(f"learn.start=archive is not supported by {type(env.base_env).__name__}")
-    env.base_env.set_start_states(archive.env_states["state"])
+    base = env.base_env
+    if not hasattr(base, "set_start_states"):
+        raise ValueError(f"learn.start=archive is not supported by {type(base).__name__}")
+    states = archive.env_states["state"]
+    # An exploration that ignores obstacles (explore=uniform, AGRL-) archives poses the robot
+    # cannot be in; episodes start from the others.
+    valid = base.is_valid_state(states).to(states.device)
+    if not valid.any():
+        raise ValueError(
+            f"learn.start=archive: none of the archive's {len(states)} states is a valid start "
+            f"(explore={cfg.explore.kind}); use learn.start=fixed"
+        )
+    if not valid.all():
+        warnings.warn(
+            f"learn.start=archive: {int((~valid).sum())} of the archive's {len(states)} states "
+            f"are not valid starts (explore={cfg.explore.kind}); episodes start from the other "
+            f"{int(valid.sum())}",
+            stacklevel=2,
+        )
+    base.set_start_states(states[valid])
 
 
 def _make_buffer(cfg: DictConfig, env: Any) -> TensorDictReplayBuffer:

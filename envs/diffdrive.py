@@ -233,11 +233,17 @@ class DiffDriveEnv(EnvBase):
             states = states.to(device=self.device, dtype=torch.float32).reshape(-1, 3)
             if len(states) == 0:
                 raise ValueError("set_start_states needs at least one state")
-            valid = torch.isfinite(states).all(-1) & self._free_at(states[:, :2])
+            valid = self.is_valid_state(states)
             if not valid.all():
                 bad = int((~valid).nonzero()[0, 0])
                 raise ValueError(f"start state {bad} = {states[bad].tolist()} is not free")
         self._start_pool = states
+
+    def is_valid_state(self, states: torch.Tensor) -> torch.Tensor:
+        """Whether each pose ``[..., 3]`` is finite and collision-free (a pose the robot can
+        be set to), ``[...]``."""
+        states = states.to(device=self.device, dtype=torch.float32)
+        return torch.isfinite(states).all(-1) & self._free_at(states[..., :2])
 
     def _checked_state(self, state: torch.Tensor) -> torch.Tensor:
         """Validates poses given to ``set_state``: shape, finite, collision-free."""

@@ -195,3 +195,38 @@ def test_the_arm_gets_its_joint_space_error_as_the_relative_goal(compose_config)
     td = make_goal_env(cfg, goal_model, 2, seed=0).reset()
     offset = (td["goal_state"] - td["achieved_goal"]) / 0.5
     assert torch.allclose(td["observation"][:, 7:], offset, atol=1e-5)
+
+
+def test_archive_starts_skip_the_poses_an_obstacle_blind_exploration_archived(
+    open_room, compose_config, tmp_path
+):
+    from agrl.discover import run_discover
+    from agrl.explore import run_explore
+    from agrl.factories import make_env
+
+    # AGRL-'s uniform states cover the whole 600 x 600 box; the room is 120 x 120 of it
+    cfg = compose_config(
+        *(override for override in open_room if not override.startswith("explore.")),
+        "explore=uniform",
+        "explore.num_states=400",
+        "learn.env_steps=640",
+        "learn.warmup_frames=640",
+        "learn.eval_every=640",
+        "learn.eval_targets=8",
+        "env.waypoints.enabled=false",
+    )
+    run_dir = tmp_path / "run"
+    run_explore(cfg, run_dir)
+    run_discover(cfg, run_dir)
+    blind = _copy(run_dir, tmp_path / "blind")
+    archive = CellArchive.load(run_dir / "archive")
+    states = archive.env_states["state"]
+    valid = make_env(cfg.env, 1).is_valid_state(states)
+    assert 0 < int(valid.sum()) < len(states)
+    with pytest.warns(UserWarning, match=f"{int((~valid).sum())} of the archive's {len(states)}"):
+        run_learn(cfg, run_dir)
+    # with no pose the robot can be in, a clear error
+    archive.env_states["state"][:, :2] = 50.0  # in the wall around the room
+    archive.save(blind / "archive")
+    with pytest.raises(ValueError, match="none of the archive's 400 states is a valid start"):
+        run_learn(cfg, blind)

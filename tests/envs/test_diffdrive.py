@@ -198,3 +198,15 @@ def test_runs_on_cuda():
     env = DiffDriveEnv(num_envs=16, device="cuda")
     check_env_specs(env)
     assert env.rollout(5)["next", "state"].device.type == "cuda"
+
+
+def test_start_states_must_be_valid_poses():
+    env = DiffDriveEnv(num_envs=64)
+    poses = torch.tensor([[100.0, 100.0, 0.0], [300.0, 300.0, 1.0], [float("nan"), 5.0, 0.0]])
+    valid = env.is_valid_state(poses)
+    assert valid.tolist() == [False, True, False]  # (100, 100) lies in a dots obstacle
+    env.set_start_states(poses[valid])
+    starts = env.reset()["state"]
+    assert (starts[:, None] == poses[valid][None]).all(-1).any(-1).all()
+    with pytest.raises(ValueError, match="is not free"):
+        env.set_start_states(poses)
