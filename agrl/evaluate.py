@@ -121,6 +121,17 @@ def waypoint_options(cfg: DictConfig) -> DictConfig | None:
     return options if options is not None and options.enabled else None
 
 
+def make_planner(options: DictConfig, archive_goals: torch.Tensor) -> ArchivePlanner:
+    """The planner of the env's waypoint settings (``env.waypoints``) over the archive."""
+    return ArchivePlanner(
+        archive_goals,
+        options.link_radius,
+        options.spacing,
+        clearance_radius=options.clearance_radius,
+        clearance_weight=options.clearance_weight,
+    )
+
+
 class Evaluator:
     """Evaluates actors on a fixed set of held-out targets.
 
@@ -182,13 +193,7 @@ class Evaluator:
         self.waypoint_env = make_goal_env(
             cfg, goal_model, len(self.targets), seed=cfg.learn.eval_seed, waypoints=follower
         )
-        planner = ArchivePlanner(
-            archive_goals,
-            options.link_radius,
-            options.spacing,
-            clearance_radius=options.clearance_radius,
-            clearance_weight=options.clearance_weight,
-        )
+        planner = make_planner(options, archive_goals)
         starts = self.base_env.reset()["achieved_goal"]
         # The planner, like the policy, knows the target only through its code.
         with torch.no_grad():

@@ -34,19 +34,29 @@ class GoalRelabeler:
         self.robot_frame = next((t for t in transforms if isinstance(t, RobotFrameGoal)), None)
 
     @torch.no_grad()
-    def __call__(self, batch: TensorDictBase) -> torch.Tensor:
+    def write_goal(
+        self, td: TensorDictBase, goal_state: torch.Tensor, prefixes: tuple = ((), ("next",))
+    ) -> torch.Tensor:
+        """Writes, in place under each of ``prefixes``, the goal inputs of ``goal_state`` (goal
+        features): the code ``decode``-able back from it, its decoded mean, the standardised
+        policy goal and the robot-frame goal in the observation. Returns the code."""
         model = self.goal.goal_model
-        code = model.encode(batch.get("goal_state"))
-        goal_state, _ = model.decode(code)
+        code = model.encode(goal_state)
+        decoded, _ = model.decode(code)
         policy_goal = self.policy_goal._apply_transform(code)
-        for prefix in ((), ("next",)):
-            batch.set_((*prefix, "goal"), code)
-            batch.set_((*prefix, "goal_state"), goal_state)
-            batch.set_((*prefix, self.policy_goal.out_keys[0]), policy_goal)
+        for prefix in prefixes:
+            td.set_((*prefix, "goal"), code)
+            td.set_((*prefix, "goal_state"), decoded)
+            td.set_((*prefix, self.policy_goal.out_keys[0]), policy_goal)
             if self.robot_frame is not None:
-                observation = batch.get((*prefix, "observation")).clone()
-                pose = batch.get((*prefix, self.robot_frame.pose_key))
-                relative = self.robot_frame.relative_goal(pose, goal_state)
+                observation = td.get((*prefix, "observation")).clone()
+                pose = td.get((*prefix, self.robot_frame.pose_key))
+                relative = self.robot_frame.relative_goal(pose, decoded)
                 observation[..., -relative.shape[-1] :] = relative
-                batch.set_((*prefix, "observation"), observation)
+                td.set_((*prefix, "observation"), observation)
+        return code
+
+    @torch.no_grad()
+    def __call__(self, batch: TensorDictBase) -> torch.Tensor:
+        code = self.write_goal(batch, batch.get("goal_state"))
         return self.goal.compute_reward(batch.get(("next", "achieved_goal")), code)

@@ -32,6 +32,7 @@ import torch
 from omegaconf import DictConfig
 from torchrl.collectors import Collector
 from torchrl.data import HERReplayBuffer, LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.envs import InitTracker
 from torchrl.record.loggers import Logger
 from tqdm import tqdm
 
@@ -44,9 +45,11 @@ from agrl.evaluate import (
     Evaluator,
     TargetReconstruction,
     make_goal_env,
+    make_planner,
     waypoint_options,
 )
 from agrl.explore import ARCHIVE_DIR
+from agrl.guide import GuidedCollectionPolicy
 from agrl.her import GoalRelabeler
 from agrl.loggers import log_figures, log_metrics
 from agrl.modules import (
@@ -97,12 +100,37 @@ class Progress:
 
 
 def _archive(cfg: DictConfig, run_dir: Path) -> CellArchive | None:
-    """The exploration archive, when training starts or evaluation waypoints need it."""
+    """The exploration archive, when training starts, guided episodes or evaluation
+    waypoints need it."""
     if cfg.learn.start not in ("fixed", "archive"):
         raise ValueError(f"learn.start={cfg.learn.start!r}: expected 'fixed' or 'archive'")
-    if cfg.learn.start == "fixed" and waypoint_options(cfg) is None:
+    needed = cfg.learn.start == "archive" or cfg.learn.guide_fraction > 0
+    if not needed and waypoint_options(cfg) is None:
         return None
     return CellArchive.load(run_dir / ARCHIVE_DIR)
+
+
+def _guide(
+    cfg: DictConfig, env: Any, policy: Any, archive: CellArchive | None
+) -> GuidedCollectionPolicy | None:
+    """The planner-guided collection policy of ``learn.guide_fraction`` (None when 0)."""
+    if cfg.learn.guide_fraction == 0:
+        return None
+    options = cfg.env.get("waypoints")
+    if options is None:
+        raise ValueError(
+            f"learn.guide_fraction={cfg.learn.guide_fraction} plans with the env's waypoint "
+            f"settings, but env={cfg.env.name} has no env.waypoints"
+        )
+    env.append_transform(InitTracker())  # marks the episode starts the guide plans at
+    return GuidedCollectionPolicy(
+        policy,
+        GoalRelabeler(env),
+        make_planner(options, archive.goals),
+        options.reach_radius,
+        cfg.learn.guide_fraction,
+        seed=cfg.seed,
+    )
 
 
 def _start_states(cfg: DictConfig, archive: CellArchive | None, env: Any) -> None:
@@ -261,12 +289,13 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
         critic_lr=learn.critic_lr,
     )
     buffer = _make_buffer(cfg, env)
+    guide = _guide(cfg, env, policy, archive)
     # One episode per robot per batch, every batch starting with a reset of all robots: the
     # batch boundaries are then exact checkpoint points.
     frames_per_batch = learn.num_envs * env.base_env.max_steps
     collector = Collector(
         env,
-        policy,
+        guide or policy,
         frames_per_batch=frames_per_batch,
         total_frames=learn.env_steps,
         init_random_frames=learn.warmup_frames,
@@ -285,6 +314,8 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
         env.base_env.load_state_dict(state["base_env"])
         torch.set_rng_state(state["torch_rng"])
         progress = Progress(**state["progress"])
+        if guide is not None:
+            guide.set_rng_state(state["guide_rng"])
 
     def checkpoint() -> None:
         state = {
@@ -295,6 +326,8 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
             "torch_rng": torch.get_rng_state(),
             "progress": dataclasses.asdict(progress),
         }
+        if guide is not None:
+            state["guide_rng"] = guide.rng_state()
         checkpointer.save(state, buffer)
 
     columns = METRIC_NAMES

@@ -50,11 +50,16 @@ def test_td3_learns_to_reach_goals_in_an_open_room(room_run, open_room, compose_
         assert (run_dir / figure).stat().st_size > 10_000
 
 
+GUIDED = ["learn.guide_fraction=0.5", "learn.warmup_frames=960"]  # guided before the checkpoint
+
+
+@pytest.mark.parametrize("guided", [[], GUIDED], ids=["plain", "guided"])
 def test_resume_after_an_interruption_reproduces_the_uninterrupted_run(
-    room_run, open_room, compose_config, tmp_path, kill_after_first_checkpoint
+    room_run, open_room, compose_config, tmp_path, kill_after_first_checkpoint, guided
 ):
     budget = [
         *open_room,
+        *guided,
         "learn.env_steps=3840",
         "learn.updates_per_step=0.1",
         "learn.eval_every=960",

@@ -10,6 +10,9 @@ buffer_size: 1500000           # replay capacity (transitions; >= env_steps for 
 her: false                     # hindsight relabelling (TorchRL's HERReplayBuffer; not in the paper)
 her_ratio: 0.8                 # share of each sampled batch whose goal is relabelled
 her_strategy: future           # future | final | episode | random
+guide_fraction: 0.0            # share of training episodes whose behaviour follows waypoints
+                               # planned through the archive to their goal (env.waypoints'
+                               # planner; stored with their own goal; not in the paper; 0: off)
 gamma: 0.98                    # discount (time-limit ends bootstrap: truncated, not terminated)
 tau: 0.005                     # target-network soft-update rate
 policy_noise: 0.2              # TD3 target-policy smoothing noise (std)
