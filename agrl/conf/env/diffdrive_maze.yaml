@@ -20,7 +20,8 @@ robot_frame_goal: true         # learning: append the decoded goal in the robot 
                                # observation (the lever reference/learning-notes.md measured)
 robot_frame_scale: 100.0       # ... divided by this (600, the map size, leaves near goals
                                # within +-0.04 for 25 units: TD3 then fails to reach them)
-train_start: archive           # learning: episodes start from archived states (learn.start)
+train_start: fixed             # learning: episodes start from the start pose (learn.start); from
+                               # archived states no policy learned in the corridors (1-3 %)
 waypoints:                     # evaluation: also follow waypoints planned through the exploration
                                # archive (agrl.modules.ArchivePlanner; not in the paper;
                                # the eval_waypoints/... metrics). Goal-feature units.
