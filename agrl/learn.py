@@ -295,7 +295,7 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
     frames_per_batch = learn.num_envs * env.base_env.max_steps
     collector = Collector(
         env,
-        guide or policy,
+        policy if guide is None else guide,
         frames_per_batch=frames_per_batch,
         total_frames=learn.env_steps,
         init_random_frames=learn.warmup_frames,
