@@ -20,6 +20,7 @@ from tensordict.nn import TensorDictModuleBase
 
 from agrl.her import GoalRelabeler
 from agrl.modules import ArchivePlanner
+from agrl.modules.waypoint_goals import advance_waypoints, waypoint_at
 
 
 def _pad(waypoints: torch.Tensor, length: int) -> torch.Tensor:
@@ -88,8 +89,7 @@ class GuidedCollectionPolicy(TensorDictModuleBase):
 
     def current_waypoint(self) -> torch.Tensor:
         """Each robot's current waypoint ``[n, goal_dim]`` (goal features)."""
-        index = self.index[:, None, None].expand(-1, 1, self.waypoints.shape[-1])
-        return self.waypoints.gather(1, index).squeeze(1)
+        return waypoint_at(self.waypoints, self.index)
 
     @torch.no_grad()
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
@@ -103,10 +103,8 @@ class GuidedCollectionPolicy(TensorDictModuleBase):
             self.waypoints = achieved[:, None].clone()
         if starting.any():
             self._start_episodes(tensordict, starting)
-        reached = (tensordict.get("achieved_goal") - self.current_waypoint()).norm(dim=-1)
-        last = self.waypoints.shape[1] - 1
-        advance = (reached <= self.reach_radius) & (self.index < last)
-        self.index = torch.where(advance, self.index + 1, self.index)
+        achieved = tensordict.get("achieved_goal")
+        self.index = advance_waypoints(self.waypoints, self.index, achieved, self.reach_radius)
         if not self.guided.any():
             return self.policy(tensordict)
         inputs = tensordict.clone()

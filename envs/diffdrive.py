@@ -251,8 +251,7 @@ class DiffDriveEnv(EnvBase):
         if tuple(state.shape) != expected:
             raise ValueError(f'"state" must have shape {expected}, got {tuple(state.shape)}')
         state = state.to(device=self.device, dtype=torch.float32)
-        finite = torch.isfinite(state).all(-1)
-        free = finite & self._free_at(state[:, :2])
+        free = self.is_valid_state(state)
         if not free.all():
             bad = int((~free).nonzero()[0, 0])
             raise ValueError(

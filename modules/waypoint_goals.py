@@ -33,6 +33,22 @@ from torchrl.envs import Transform
 from agrl.modules.goal_model import GoalModel
 
 
+def waypoint_at(values: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
+    """The entry of ``values`` ``[*batch, K, dim]`` at each sub-env's waypoint ``index``
+    ``[*batch]``, ``[*batch, dim]``."""
+    gather = index[..., None, None].expand(*index.shape, 1, values.shape[-1])
+    return values.gather(-2, gather).squeeze(-2)
+
+
+def advance_waypoints(
+    waypoints: torch.Tensor, index: torch.Tensor, achieved: torch.Tensor, reach_radius: float
+) -> torch.Tensor:
+    """The waypoint ``index`` after a step to ``achieved``: the next one where the current one
+    is within ``reach_radius``, the last one (the target) kept to the end."""
+    reached = (achieved - waypoint_at(waypoints, index)).norm(dim=-1) <= reach_radius
+    return torch.where(reached & (index < waypoints.shape[-2] - 1), index + 1, index)
+
+
 class WaypointGoals(Transform):
     """Sets each sub-env's goal to its current waypoint and advances on arrival.
 
@@ -82,15 +98,10 @@ class WaypointGoals(Transform):
         self._codes = self.goal_model.encode(waypoints.to(self.goal_model.device))
         self._decoded = self.goal_model.decode(self._codes)[0]
 
-    def _current(self, values: torch.Tensor) -> torch.Tensor:
-        """The entry of ``values`` ``[*batch, K, dim]`` at each sub-env's waypoint index."""
-        index = self._index[..., None, None].expand(*self._index.shape, 1, values.shape[-1])
-        return values.gather(-2, index).squeeze(-2)
-
     def _write(self, tensordict: TensorDictBase) -> TensorDictBase:
         device = tensordict.device
-        tensordict.set(self.goal_key, self._current(self._codes).to(device))
-        tensordict.set(self.goal_state_key, self._current(self._decoded).to(device))
+        tensordict.set(self.goal_key, waypoint_at(self._codes, self._index).to(device))
+        tensordict.set(self.goal_state_key, waypoint_at(self._decoded, self._index).to(device))
         return tensordict
 
     def _reset(
@@ -114,8 +125,5 @@ class WaypointGoals(Transform):
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
         achieved = next_tensordict.get(self.achieved_goal_key).to(self.waypoints.device)
-        current = self._current(self.waypoints)
-        reached = (achieved - current).norm(dim=-1) <= self.reach_radius
-        last = self.waypoints.shape[-2] - 1
-        self._index = torch.where(reached & (self._index < last), self._index + 1, self._index)
+        self._index = advance_waypoints(self.waypoints, self._index, achieved, self.reach_radius)
         return self._write(next_tensordict)
