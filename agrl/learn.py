@@ -38,7 +38,6 @@ from tqdm import tqdm
 
 from agrl.artifacts import replace_path, write_csv, write_json
 from agrl.discover import GOAL_MODEL_FILE
-from agrl.distill import WaypointTeacher
 from agrl.envs.plotting import save_figure, save_trajectories_png
 from agrl.evaluate import (
     POLICY_GOAL,
@@ -105,34 +104,10 @@ def _archive(cfg: DictConfig, run_dir: Path) -> CellArchive | None:
     waypoints need it."""
     if cfg.learn.start not in ("fixed", "archive"):
         raise ValueError(f"learn.start={cfg.learn.start!r}: expected 'fixed' or 'archive'")
-    needed = (
-        cfg.learn.start == "archive"
-        or cfg.learn.guide_fraction > 0
-        or cfg.learn.imitation_weight > 0
-    )
+    needed = cfg.learn.start == "archive" or cfg.learn.guide_fraction > 0
     if not needed and waypoint_options(cfg) is None:
         return None
     return CellArchive.load(run_dir / ARCHIVE_DIR)
-
-
-def _planner_options(cfg: DictConfig, option: str) -> DictConfig:
-    """The env's waypoint settings, which ``learn.<option>`` plans with."""
-    options = cfg.env.get("waypoints")
-    if options is None:
-        raise ValueError(
-            f"learn.{option}={cfg.learn[option]} plans with the env's waypoint settings, but "
-            f"env={cfg.env.name} has no env.waypoints"
-        )
-    return options
-
-
-def _teacher(cfg: DictConfig, env: Any, archive: CellArchive | None) -> WaypointTeacher | None:
-    """The planner-imitation teacher of ``learn.imitation_weight`` (None when 0), its actor
-    frozen from ``learn.imitation_start`` env steps on."""
-    if cfg.learn.imitation_weight == 0:
-        return None
-    options = _planner_options(cfg, "imitation_weight")
-    return WaypointTeacher(GoalRelabeler(env), make_planner(options, archive.goals))
 
 
 def _guide(
@@ -141,7 +116,12 @@ def _guide(
     """The planner-guided collection policy of ``learn.guide_fraction`` (None when 0)."""
     if cfg.learn.guide_fraction == 0:
         return None
-    options = _planner_options(cfg, "guide_fraction")
+    options = cfg.env.get("waypoints")
+    if options is None:
+        raise ValueError(
+            f"learn.guide_fraction={cfg.learn.guide_fraction} plans with the env's waypoint "
+            f"settings, but env={cfg.env.name} has no env.waypoints"
+        )
     env.append_transform(InitTracker())  # marks the episode starts the guide plans at
     return GuidedCollectionPolicy(
         policy,
@@ -206,7 +186,7 @@ def _make_buffer(cfg: DictConfig, env: Any) -> TensorDictReplayBuffer:
 def _mean_losses(losses: list) -> dict[str, float]:
     """Mean of each TD3 loss term over a batch's updates (actor terms on actor steps only)."""
     means = {}
-    for key in ("loss_qvalue", "loss_actor", "loss_imitation", "q_value"):
+    for key in ("loss_qvalue", "loss_actor", "q_value"):
         values = [loss[key] for loss in losses if key in loss]
         if values:
             means[f"train/{key}"] = float(torch.stack(values).mean())
@@ -307,9 +287,7 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
         policy_delay=learn.policy_delay,
         actor_lr=learn.actor_lr,
         critic_lr=learn.critic_lr,
-        imitation_weight=learn.imitation_weight,
     )
-    teacher = _teacher(cfg, env, archive)
     buffer = _make_buffer(cfg, env)
     guide = _guide(cfg, env, policy, archive)
     # One episode per robot per batch, every batch starting with a reset of all robots: the
@@ -338,9 +316,6 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
         progress = Progress(**state["progress"])
         if guide is not None:
             guide.set_rng_state(state["guide_rng"])
-        if teacher is not None:
-            teacher.load_state_dict(state["teacher"], actor)
-            update.teacher = teacher if teacher.actor is not None else None
 
     def checkpoint() -> None:
         state = {
@@ -353,11 +328,9 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
         }
         if guide is not None:
             state["guide_rng"] = guide.rng_state()
-        if teacher is not None:
-            state["teacher"] = teacher.state_dict()
         checkpointer.save(state, buffer)
 
-    columns = METRIC_NAMES + (("train/loss_imitation",) if teacher is not None else ())
+    columns = METRIC_NAMES
     evaluations = [("direct", evaluator, TRAJECTORY_FIGURE, "eval/", None)]
     if evaluator.waypoints is not None:
         columns += WAYPOINT_METRIC_NAMES
@@ -405,13 +378,6 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
         buffer.extend(batch.reshape(-1))
         policy[-1].step(batch.numel())
         train = {"train/reward": float(batch["next", "reward"].mean())}
-        if (
-            teacher is not None
-            and update.teacher is None
-            and progress.frames >= learn.imitation_start
-        ):
-            teacher.freeze(actor)
-            update.teacher = teacher
         if progress.frames > learn.warmup_frames:
             steps = round(learn.updates_per_step * batch.numel())
             losses = [update(buffer.sample()) for _ in range(steps)]

@@ -62,13 +62,6 @@ def replay_batch(n: int, device: torch.device) -> TensorDict:
     ).to(device)
 
 
-def bare_actor(actor: nn.Module) -> nn.Module:
-    """A copy of agrl's actor network as a plain module ``(observation, goal) -> action``."""
-    mlp = copy.deepcopy(actor.module.mlp)
-    mlp.append(nn.Tanh())
-    return mlp
-
-
 class BareTD3:
     """Fujimoto's TD3 update (author's reference code) on plain modules and tensors."""
 
@@ -182,7 +175,7 @@ def main() -> None:
         updaters = {
             "TD3Update": TD3Update(actor, critic, spec, gamma=GAMMA, tau=TAU, actor_lr=LR),
             "naive TD3Loss": NaiveTD3Loss(copy.deepcopy(actor), copy.deepcopy(critic), spec),
-            "bare PyTorch": BareTD3(bare_actor(actor), copy.deepcopy(critic.module)),
+            "bare PyTorch": BareTD3(copy.deepcopy(actor.module), copy.deepcopy(critic.module)),
         }
         batch = replay_batch(batch_size, device)
         # Size each repetition from a quick probe of the slowest updater.

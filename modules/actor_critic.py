@@ -11,24 +11,6 @@ from torch import nn
 from torchrl.data import Bounded, Composite, TensorSpec
 from torchrl.modules import MLP, AdditiveGaussianModule, TanhModule, ValueOperator
 
-PRE_TANH_KEY = "action_pre_tanh"
-
-
-class TanhHead(nn.Module):
-    """``inputs -> (mlp(inputs), tanh(mlp(inputs)))``: an actor's pre-tanh output and action.
-
-    Args:
-        mlp: the actor's MLP (concatenates its inputs).
-    """
-
-    def __init__(self, mlp: MLP) -> None:
-        super().__init__()
-        self.mlp = mlp
-
-    def forward(self, *inputs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        pre_tanh = self.mlp(*inputs)
-        return pre_tanh, torch.tanh(pre_tanh)
-
 
 def make_td3_actor_critic(
     observation_dim: int,
@@ -50,11 +32,9 @@ def make_td3_actor_critic(
     - critic: ``[observation, goal, action] -> "state_action_value"`` ``[..., 1]``; TD3Loss
       makes the twin copies itself.
 
-    The MLPs concatenate their inputs themselves. The actor also writes its output before
-    the tanh (``"action_pre_tanh"``: an imitation loss there keeps its gradient where the
-    tanh saturates). For the usual ``[-1, 1]`` action box the tanh is part of the MLP's
-    module (:class:`TanhHead`), so the actor is a single module (the cheapest for TD3Loss's
-    per-call parameter swapping); other boxes go through TorchRL's
+    The MLPs concatenate their inputs themselves. For the usual ``[-1, 1]`` action box the
+    tanh is the MLP's last layer, so the actor is a single module (the cheapest for
+    TD3Loss's per-call parameter swapping); other boxes go through TorchRL's
     :class:`~torchrl.modules.TanhModule`.
 
     Args:
@@ -98,13 +78,13 @@ def make_td3_actor_critic(
         device=device,
     )
     if _is_unit_box(action_spec):
-        actor = TensorDictModule(
-            TanhHead(actor_mlp), [observation_key, goal_key], [PRE_TANH_KEY, action_key]
-        )
+        actor_mlp.append(nn.Tanh())
+        actor = TensorDictModule(actor_mlp, [observation_key, goal_key], [action_key])
     else:
+        pre_tanh_key = "action_pre_tanh"
         actor = TensorDictSequential(
-            TensorDictModule(actor_mlp, [observation_key, goal_key], [PRE_TANH_KEY]),
-            TanhModule([PRE_TANH_KEY], [action_key], spec=_on(action_spec, device)),
+            TensorDictModule(actor_mlp, [observation_key, goal_key], [pre_tanh_key]),
+            TanhModule([pre_tanh_key], [action_key], spec=_on(action_spec, device)),
         )
     critic = ValueOperator(
         MLP(

@@ -9,7 +9,6 @@ measures it against a bare-PyTorch TD3 on the same networks.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any
 
 import torch
@@ -18,9 +17,7 @@ from tensordict.nn import TensorDictModule
 from torchrl.data import TensorSpec
 from torchrl.objectives import SoftUpdate, TD3Loss
 
-from agrl.modules.actor_critic import PRE_TANH_KEY, single_action_spec
-
-PRE_TANH_CLIP = 3.0  # teacher targets beyond it would only push the tanh deeper into saturation
+from agrl.modules.actor_critic import single_action_spec
 
 
 class TD3Update:
@@ -55,19 +52,9 @@ class TD3Update:
         deactivate_vmap: evaluate the twin critics one after the other instead of with
             ``torch.vmap`` (measured faster on CPU at these sizes: vmap's batched linear
             layers cost more than two plain ones).
-        teacher: optional ``batch -> [n, action_dim]``, target pre-tanh outputs (the
-            actor's ``"action_pre_tanh"``) on the batch's states, e.g.
-            :class:`agrl.distill.WaypointTeacher`. The actor loss then adds
-            ``imitation_weight * mean|Q| * mean ||pre(s) - clip(teacher)||^2``, the target
-            clipped to ``+-PRE_TANH_CLIP`` (tanh 0.995): TD3+BC's weighting (Fujimoto & Gu,
-            2021: the Q-normalised term keeps its weight whatever the reward's scale), before
-            the tanh because a saturated tanh passes no gradient (measured on ``dots``: 42 %
-            of the actions beyond 0.99, and an imitation error that never fell). Not in TD3.
-        imitation_weight: that term's weight (used only with a ``teacher``).
 
     Raises:
-        ValueError: ``policy_delay < 1``, a negative ``imitation_weight`` or an unbounded
-            action spec.
+        ValueError: ``policy_delay < 1`` or an unbounded action spec.
 
     Example:
         >>> import torch
@@ -105,15 +92,9 @@ class TD3Update:
         critic_lr: float = 1e-3,
         loss_function: str = "l2",
         deactivate_vmap: bool = True,
-        teacher: Callable[[TensorDictBase], torch.Tensor] | None = None,
-        imitation_weight: float = 1.0,
     ) -> None:
         if isinstance(policy_delay, bool) or not isinstance(policy_delay, int) or policy_delay < 1:
             raise ValueError(f"policy_delay must be an int >= 1, got {policy_delay!r}")
-        if not imitation_weight >= 0:
-            raise ValueError(f"imitation_weight must be >= 0, got {imitation_weight!r}")
-        self.teacher = teacher
-        self.imitation_weight = float(imitation_weight)
         self.loss = TD3Loss(
             actor,
             critic,
@@ -154,20 +135,16 @@ class TD3Update:
         metrics = {"loss_qvalue": loss_qvalue.detach(), "q_value": info["pred_value"].mean()}
         self.num_updates += 1
         if self.num_updates % self.policy_delay == 0:
-            loss_actor, imitation = self.actor_loss(batch)
+            loss_actor = self.actor_loss(batch)
             loss_actor.backward()
             self.actor_optimizer.step()
             self.actor_optimizer.zero_grad(set_to_none=True)
             self.target_update.step()
             metrics["loss_actor"] = loss_actor.detach()
-            if imitation is not None:
-                metrics["loss_imitation"] = imitation.detach()
         return TensorDict(metrics)
 
-    def actor_loss(self, batch: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor | None]:
-        """TD3's actor loss ``-mean Q1(s, pi(s))``, through the first critic only, plus the
-        imitation term with a ``teacher``; returns the loss and the (unweighted) imitation
-        error ``mean ||pre(s) - clip(teacher)||^2`` (None without a teacher).
+    def actor_loss(self, batch: TensorDictBase) -> torch.Tensor:
+        """TD3's actor loss ``-mean Q1(s, pi(s))``, through the first critic only.
 
         The value of ``TD3Loss.actor_loss``, which also evaluates the second critic (and, with
         ``deactivate_vmap``, backpropagates zeros through it) although only the first counts.
@@ -178,12 +155,7 @@ class TD3Update:
             actor_output = loss.actor_network(actor_input)
         with loss.qvalue_network_params[0].detach().to_module(loss.qvalue_network):
             q_value = loss.qvalue_network(actor_output).get(loss.tensor_keys.state_action_value)
-        if self.teacher is None:
-            return -q_value.mean(), None
-        target = self.teacher(batch).detach().clamp(-PRE_TANH_CLIP, PRE_TANH_CLIP)
-        imitation = (actor_output.get(PRE_TANH_KEY) - target).pow(2).sum(-1).mean()
-        weight = self.imitation_weight * q_value.detach().abs().mean()
-        return -q_value.mean() + weight * imitation, imitation
+        return -q_value.mean()
 
     def state_dict(self) -> dict[str, Any]:
         """Networks, targets, optimiser moments and the update count, for resuming a run."""

@@ -51,10 +51,9 @@ def test_td3_learns_to_reach_goals_in_an_open_room(room_run, open_room, compose_
 
 
 GUIDED = ["learn.guide_fraction=0.5", "learn.warmup_frames=960"]  # guided before the checkpoint
-IMITATED = ["learn.imitation_weight=1.0", "learn.imitation_start=960"]  # frozen before it, too
 
 
-@pytest.mark.parametrize("guided", [[], GUIDED, IMITATED], ids=["plain", "guided", "imitated"])
+@pytest.mark.parametrize("guided", [[], GUIDED], ids=["plain", "guided"])
 def test_resume_after_an_interruption_reproduces_the_uninterrupted_run(
     room_run, open_room, compose_config, tmp_path, kill_after_first_checkpoint, guided
 ):

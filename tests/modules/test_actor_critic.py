@@ -13,7 +13,6 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.modules import MLP
 
 from agrl.modules import actor_critic, make_exploration_policy, make_td3_actor_critic
-from agrl.modules.actor_critic import PRE_TANH_KEY, TanhHead
 
 UNIT = Bounded(-1.0, 1.0, shape=(2,))
 
@@ -26,8 +25,7 @@ def inputs(n: int = 16, code_dim: int = 3) -> TensorDict:
 
 def test_keys_shapes_and_sizes():
     actor, critic = make_td3_actor_critic(4, 3, UNIT, actor_hidden=(8, 8), critic_hidden=(16,))
-    assert actor.in_keys == ["observation", "goal"]
-    assert actor.out_keys == [PRE_TANH_KEY, "action"]
+    assert actor.in_keys == ["observation", "goal"] and actor.out_keys == ["action"]
     assert critic.in_keys == ["observation", "goal", "action"]
     assert critic.out_keys == ["state_action_value"]
     td = critic(actor(inputs()))
@@ -35,18 +33,15 @@ def test_keys_shapes_and_sizes():
     assert td["action"].abs().max() < 1
     widths = [layer.out_features for layer in critic.module if isinstance(layer, torch.nn.Linear)]
     assert widths == [16, 1]
-    assert isinstance(actor.module, TanhHead) and isinstance(actor.module.mlp, MLP)
-    torch.testing.assert_close(td["action"], torch.tanh(td[PRE_TANH_KEY]))
+    assert isinstance(actor.module, MLP) and isinstance(actor.module[-1], torch.nn.Tanh)
 
 
 def test_batched_and_composite_specs_and_other_bounds():
     batched = Composite(action=Bounded(0.0, 4.0, shape=(5, 2)), shape=[5])
     actor, _ = make_td3_actor_critic(4, 3, batched)
     assert isinstance(actor, TensorDictSequential)  # TanhModule rescales to the box
-    td = actor(inputs(n=64))
-    action = td["action"]
+    action = actor(inputs(n=64))["action"]
     assert action.shape == (64, 2) and (action > 0).all() and (action < 4).all()
-    torch.testing.assert_close(action, 2.0 + 2.0 * torch.tanh(td[PRE_TANH_KEY]))
     actor, _ = make_td3_actor_critic(4, 3, Bounded(-1.0, 1.0, shape=(5, 2)))
     assert actor(inputs(n=7))["action"].shape == (7, 2)
 

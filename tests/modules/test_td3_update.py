@@ -11,7 +11,6 @@ from tensordict import TensorDict
 from torchrl.data import Bounded
 
 from agrl.modules import TD3Update, make_td3_actor_critic, td3_update
-from agrl.modules.actor_critic import PRE_TANH_KEY
 
 SPEC = Bounded(-1.0, 1.0, shape=(2,))
 
@@ -95,57 +94,11 @@ def test_actor_loss_equals_td3loss_and_trains_the_actor_only(deactivate_vmap):
     update = TD3Update(actor, critic, SPEC, deactivate_vmap=deactivate_vmap)
     batch = replay_batch()
     reference, _ = update.loss.actor_loss(batch)
-    ours, _ = update.actor_loss(batch)
+    ours = update.actor_loss(batch)
     torch.testing.assert_close(ours, reference)
     ours.backward()
     assert all(p.grad is not None for p in update.loss.actor_network_params.values(True, True))
     assert all(p.grad is None for p in update.loss.qvalue_network_params.values(True, True))
-
-
-def test_a_teacher_pulls_the_actor_toward_its_actions():
-    """With a large imitation weight the actor ends near the teacher's actions, and the
-    imitation error is reported (unweighted) on actor steps."""
-    target = torch.tensor([0.5, -0.25])
-
-    def teacher(batch):  # targets are pre-tanh outputs
-        return torch.atanh(target).expand(batch.shape[0], 2)
-
-    update = make_update(policy_delay=1, teacher=teacher, imitation_weight=100.0)
-    batch = replay_batch()
-    errors = [float(update(batch)["loss_imitation"]) for _ in range(300)]
-    assert errors[-1] < 0.05 * errors[0]
-    actions = update.loss.actor_network(batch.select("observation", "goal"))["action"]
-    assert (actions - target).abs().mean() < 0.1
-    # a teacher that does what the actor does adds nothing to TD3's loss
-    update.teacher = lambda batch: update.loss.actor_network(batch.clone())[PRE_TANH_KEY]
-    loss, imitation = update.actor_loss(batch)
-    update.teacher = None
-    plain, none = update.actor_loss(batch)
-    assert none is None and float(imitation) == 0.0
-    torch.testing.assert_close(loss, plain)
-    with pytest.raises(ValueError, match="imitation_weight must be >= 0"):
-        make_update(teacher=teacher, imitation_weight=-1.0)
-
-
-def test_imitation_pulls_a_saturated_actor_out_and_clips_its_targets():
-    """The imitation term acts before the tanh: an actor pushed deep into saturation comes
-    back, and targets beyond PRE_TANH_CLIP count as the clip."""
-    update = make_update(
-        policy_delay=1,
-        teacher=lambda batch: torch.tensor([-1.0, 10.0]).expand(batch.shape[0], 2),
-        imitation_weight=100.0,
-        actor_lr=1e-2,
-    )
-    params = update.loss.actor_network_params
-    output_bias = [key for key in params.keys(True, True) if key[-1] == "bias"][-1]
-    with torch.no_grad():
-        params[output_bias].fill_(-8.0)  # tanh(-8): both actions saturated at -1
-    batch = replay_batch()
-    for _ in range(300):
-        update(batch)
-    pre = update.loss.actor_network(batch.select("observation", "goal"))[PRE_TANH_KEY]
-    assert (pre[:, 0] + 1.0).abs().mean() < 0.3
-    assert (pre[:, 1] - td3_update.PRE_TANH_CLIP).abs().mean() < 0.3
 
 
 def test_metrics_are_detached_scalars():

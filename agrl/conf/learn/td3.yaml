@@ -13,11 +13,6 @@ her_strategy: future           # future | final | episode | random
 guide_fraction: 0.0            # share of training episodes whose behaviour follows waypoints
                                # planned through the archive to their goal (env.waypoints'
                                # planner; stored with their own goal; not in the paper; 0: off)
-imitation_weight: 0.0          # actor loss + this x mean|Q| x ||pi(s, g) - teacher(s, g)||^2, the
-                               # teacher a frozen copy of the actor aiming at the first waypoint of
-                               # the archive's shortest path to g (agrl.distill; env.waypoints'
-                               # planner; TD3+BC's weighting; not in the paper; 0: off)
-imitation_start: 200000        # env steps after which the actor is copied into the teacher
 gamma: 0.98                    # discount (time-limit ends bootstrap: truncated, not terminated)
 tau: 0.005                     # target-network soft-update rate
 policy_noise: 0.2              # TD3 target-policy smoothing noise (std)
