@@ -18,12 +18,24 @@ from omegaconf import DictConfig, OmegaConf
 
 def write_text(path: str | Path, text: str) -> Path:
     """Writes ``text`` to ``path`` atomically."""
+    return _write_atomic(path, "w", lambda file: file.write(text))
+
+
+def write_torch(path: str | Path, obj: Any) -> Path:
+    """Writes ``obj`` with ``torch.save``, atomically (tensors and plain values load with
+    ``torch.load(path, weights_only=True)``)."""
+    import torch
+
+    return _write_atomic(path, "wb", lambda file: torch.save(obj, file))
+
+
+def _write_atomic(path: str | Path, mode: str, write: Any) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     handle, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
     try:
-        with os.fdopen(handle, "w") as file:
-            file.write(text)
+        with os.fdopen(handle, mode) as file:
+            write(file)
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):

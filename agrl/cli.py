@@ -1,6 +1,7 @@
 """The ``agrl`` command: ``agrl <stage> [hydra overrides]``.
 
-Stages: ``explore``, ``discover``, ``learn``, ``run`` (all of them in order). Each takes Hydra
+Stages: ``explore``, ``discover``, ``learn``, ``run`` (these three in order), ``distill``
+(after ``learn``: the waypoint agent taught to a policy given only the target). Each takes Hydra
 overrides of ``agrl/conf`` (``env=arm_capsule``, ``explore.env_steps=200000``, ``seed=3``,
 ``run_dir=PATH``, ``-m`` for a multirun sweep); ``agrl <stage> --help`` lists the config.
 ``agrl recipe NAME [overrides]`` runs one of the paper's experiments (``recipes/NAME.yaml``:
@@ -22,8 +23,8 @@ from omegaconf import DictConfig
 
 from agrl.artifacts import write_config
 from agrl.config_check import type_errors
+from agrl.pipeline import RUN_STAGES, Pipeline, summary_table
 from agrl.pipeline import STAGES as PIPELINE_STAGES
-from agrl.pipeline import Pipeline, summary_table
 from agrl.report import main_report
 
 STAGES = (*PIPELINE_STAGES, "run", "recipe", "report")
@@ -51,7 +52,7 @@ def _run(stage: str, cfg: DictConfig) -> None:
     if cfg.threads:
         torch.set_num_threads(cfg.threads)
     write_config(run_dir, cfg)
-    names = list(PIPELINE_STAGES) if stage == "run" else [stage]
+    names = list(RUN_STAGES) if stage == "run" else [stage]
     outcomes = Pipeline(cfg, run_dir).run(names)
     print(f"run directory: {run_dir}")
     print(summary_table(outcomes))

@@ -15,7 +15,8 @@ The recipe, top to bottom (every hyper-parameter is in ``agrl/conf/learn/td3.yam
    numbers.
 
 Writes ``metrics.csv``, ``eval.json``, ``learning_curve.png``, ``trajectories.png``
-(and ``trajectories_waypoints.png``) and ``checkpoints/``.
+(and ``trajectories_waypoints.png``), ``checkpoints/`` and the final actor's parameters
+(``actor.pt``, a ``state_dict`` of the actor of :func:`~agrl.modules.make_td3_actor_critic`).
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ from torchrl.envs import InitTracker
 from torchrl.record.loggers import Logger
 from tqdm import tqdm
 
-from agrl.artifacts import replace_path, write_csv, write_json
+from agrl.artifacts import replace_path, write_csv, write_json, write_torch
 from agrl.discover import GOAL_MODEL_FILE
 from agrl.envs.plotting import save_figure, save_trajectories_png
 from agrl.evaluate import (
@@ -61,6 +62,7 @@ from agrl.modules import (
 )
 
 CHECKPOINT_DIR = "checkpoints"
+ACTOR_FILE = "actor.pt"
 METRICS_CSV = "metrics.csv"
 EVAL_JSON = "eval.json"
 CURVE_FIGURE = "learning_curve.png"
@@ -133,7 +135,8 @@ def _guide(
     )
 
 
-def _start_states(cfg: DictConfig, archive: CellArchive | None, env: Any) -> None:
+def start_states(cfg: DictConfig, archive: CellArchive | None, env: Any) -> None:
+    """Makes ``env``'s episodes start from the archive's valid states (``learn.start=archive``)."""
     if cfg.learn.start == "fixed":
         return
     base = env.base_env
@@ -258,7 +261,7 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
 
     env = make_goal_env(cfg, goal_model, learn.num_envs, seed=cfg.seed)
     archive = _archive(cfg, run_dir)
-    _start_states(cfg, archive, env)
+    start_states(cfg, archive, env)
     observation_dim = env.observation_spec["observation"].shape[-1]
     actor, critic = make_td3_actor_critic(
         observation_dim,
@@ -408,6 +411,7 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
         summary["waypoints"] = dataclasses.asdict(results["waypoints"])
     summary["target_reconstruction"] = dataclasses.asdict(evaluator.reconstruction)
     write_json(run_dir / EVAL_JSON, summary)
+    write_torch(run_dir / ACTOR_FILE, actor.state_dict())
     title = f"{cfg.goal_space.kind} goals, {cfg.reward} reward"
     _learning_curve(run_dir / CURVE_FIGURE, progress.rows, title, evaluator.reconstruction)
     figures = [

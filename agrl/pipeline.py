@@ -32,7 +32,7 @@ from omegaconf import DictConfig
 from torchrl.record.loggers import Logger
 
 import agrl
-from agrl import discover, explore, learn
+from agrl import discover, distill, explore, learn
 from agrl.artifacts import copy_atomic, write_json
 from agrl.factories import plain
 from agrl.loggers import close_logger, make_logger
@@ -101,10 +101,26 @@ STAGES: dict[str, Stage] = {
                 learn.CURVE_FIGURE,
                 learn.TRAJECTORY_FIGURE,
                 learn.WAYPOINT_FIGURE,
+                learn.ACTOR_FILE,
+            ),
+        ),
+        Stage(
+            "distill",
+            distill.run_distill,
+            ("env", "learn", "reward", "reward_sigma2", "distill", "seed", "device"),
+            ("explore", "discover", "learn"),
+            (
+                distill.STUDENT_FILE,
+                distill.DISTILL_CSV,
+                distill.DISTILL_JSON,
+                distill.CURVE_FIGURE,
+                distill.TRAJECTORY_FIGURE,
             ),
         ),
     )
 }
+# What `agrl run` runs (distill is its own command: it needs a waypoint planner).
+RUN_STAGES = ("explore", "discover", "learn")
 
 
 @dataclass(frozen=True)
@@ -172,7 +188,7 @@ class Pipeline:
         for entry in stage.config_keys:
             value = self.cfg[entry]
             value = plain(value) if isinstance(value, DictConfig) else value
-            if entry == "env" and name != "learn":
+            if entry == "env" and name not in ("learn", "distill"):
                 value = {k: v for k, v in value.items() if k not in LEARN_ONLY_ENV_KEYS}
             config[entry] = value
         inputs = {}

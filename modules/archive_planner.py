@@ -33,6 +33,8 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 from scipy.spatial import cKDTree
 
+MAX_NEXT_HOP_CELLS = 20_000  # all-pairs next-hop table: cells^2 int32 (1.6 GB at 20k)
+
 
 class ArchivePlanner:
     """Shortest paths over the graph of archive goal features closer than ``link_radius``.
@@ -88,6 +90,7 @@ class ArchivePlanner:
         edge_density = 0.5 * (density[links.row] + density[links.col])
         cost = links.data * (1.0 + clearance_weight * (1.0 - edge_density) ** 2)
         self._graph = coo_matrix((cost, (links.row, links.col)), shape=links.shape).tocsr()
+        self._next_hop: torch.Tensor | None = None
 
     def _node_paths(self, starts: np.ndarray, targets: np.ndarray) -> list[np.ndarray]:
         """Archive cells from the cell nearest each start to the one nearest its target."""
@@ -114,6 +117,64 @@ class ArchivePlanner:
         marks = np.append(marks, along[-1])
         return np.stack([np.interp(marks, along, dim) for dim in polyline.T], axis=-1)
 
+    def _next_hop_table(self) -> torch.Tensor:
+        """``[cells, cells]``: the cell after ``i`` on the shortest path from ``i`` to ``j``
+        (-1 where ``j`` is unreachable from ``i``), computed once (all-pairs Dijkstra)."""
+        if self._next_hop is None:
+            cells = len(self.points)
+            if cells > MAX_NEXT_HOP_CELLS:
+                raise ValueError(
+                    f"next_waypoints tabulates all pairs of the {cells} archive cells; at most "
+                    f"{MAX_NEXT_HOP_CELLS} fit in memory (use a coarser archive cell)"
+                )
+            _, predecessors = dijkstra(self._graph, directed=False, return_predecessors=True)
+            # The graph is undirected: the cell before i on the path from j to i is the cell
+            # after i on the path from i to j.
+            table = torch.from_numpy(np.ascontiguousarray(predecessors.T))
+            self._next_hop = table.clamp_(min=-1)
+        return self._next_hop
+
+    @torch.no_grad()
+    def next_waypoints(self, starts: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
+        """The first waypoint of each start's path to its target, ``[n, goal_dim]``.
+
+        The archive cell at which the shortest path from the cell nearest the start to the
+        cell nearest the target has run ``spacing`` (its edge lengths, not their cost); the
+        target itself where that path is shorter or does not exist. Unlike :meth:`plan`,
+        which plans once for a whole episode, this answers any state and target pair by
+        table look-ups (all pairs are tabulated on the first call: ``cells^2`` int32).
+
+        Args:
+            starts: goal features of the start states ``[n, goal_dim]``.
+            targets: targets ``[n, goal_dim]``.
+        """
+        self._check_pairs(starts, targets)
+        table = self._next_hop_table()
+        points = torch.as_tensor(self.points, dtype=targets.dtype)
+        _, start_cells = self._tree.query(starts.detach().double().cpu().numpy())
+        _, target_cells = self._tree.query(targets.detach().double().cpu().numpy())
+        cell = torch.as_tensor(start_cells, dtype=torch.long)
+        target_cell = torch.as_tensor(target_cells, dtype=torch.long)
+        travelled = (starts.detach().cpu() - points[cell]).norm(dim=-1)
+        reachable = (table[cell, target_cell] >= 0) | (cell == target_cell)
+        walking = reachable & (cell != target_cell) & (travelled < self.spacing)
+        while walking.any():
+            after = table[cell, target_cell].long().clamp(min=0)
+            step = (points[after] - points[cell]).norm(dim=-1)
+            travelled = torch.where(walking, travelled + step, travelled)
+            cell = torch.where(walking, after, cell)
+            walking &= (cell != target_cell) & (travelled < self.spacing)
+        at_target = ~reachable | (cell == target_cell)
+        waypoints = torch.where(at_target[:, None], targets.detach().cpu(), points[cell])
+        return waypoints.to(targets.device)
+
+    def _check_pairs(self, starts: torch.Tensor, targets: torch.Tensor) -> None:
+        if starts.shape != targets.shape or starts.shape[-1] != self.points.shape[-1]:
+            raise ValueError(
+                f"starts {tuple(starts.shape)} and targets {tuple(targets.shape)} must both be "
+                f"[n, {self.points.shape[-1]}]"
+            )
+
     @torch.no_grad()
     def plan(self, starts: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
         """Waypoints from each start to its target ``[n, K, goal_dim]``.
@@ -125,11 +186,7 @@ class ArchivePlanner:
             starts: goal features of the start states ``[n, goal_dim]``.
             targets: targets ``[n, goal_dim]``.
         """
-        if starts.shape != targets.shape or starts.shape[-1] != self.points.shape[-1]:
-            raise ValueError(
-                f"starts {tuple(starts.shape)} and targets {tuple(targets.shape)} must both be "
-                f"[n, {self.points.shape[-1]}]"
-            )
+        self._check_pairs(starts, targets)
         start_np = starts.detach().double().cpu().numpy()
         target_np = targets.detach().double().cpu().numpy()
         rows = []

@@ -4,6 +4,7 @@ defaults:
   - explore: go_explore        # go_explore | random_walk | uniform
   - goal_space: vae            # vae | vqvae | joint
   - learn: td3
+  - distill: dagger             # agrl distill: the waypoint agent taught to a goal-only policy
   - logger: csv                # csv | wandb | none (metric streams; metrics.csv is always written)
   - _self_
   # Per-robot settings (the corridor maps' VAE; the arm's VAE, reward and HER), when they exist.

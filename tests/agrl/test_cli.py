@@ -38,6 +38,12 @@ def test_explore_and_discover_write_their_artifacts(tmp_path):
     for figure in ("exploration.png", "goal_space.png", "learning_curve.png", "trajectories.png"):
         assert (run_dir / figure).stat().st_size > 10_000
     assert "seed: 0" in (run_dir / "config.yaml").read_text()
+    # `run` stops after learning; `distill` then teaches its waypoint agent to a student
+    assert (run_dir / "actor.pt").is_file() and not (run_dir / "distill.json").exists()
+    small = ["distill.iterations=1", "distill.num_envs=8", "distill.steps_per_iteration=5"]
+    assert main(["distill", f"run_dir={run_dir}", *TINY, *small]) == 0
+    assert json.loads((run_dir / "distill.json").read_text())["student"]["n_targets"] == 16
+    assert json.loads((run_dir / "stages" / "distill.json").read_text())["finished"]
 
 
 def test_uniform_baseline_on_the_arm(tmp_path):

@@ -73,3 +73,38 @@ def test_starts_and_targets_of_the_wrong_shape_are_refused():
     planner = ArchivePlanner(_around_a_square(), link_radius=0.6, spacing=1.0)
     with pytest.raises(ValueError, match=r"must both be \[n, 2\]"):
         planner.plan(torch.zeros(2, 2), torch.zeros(3, 2))
+
+
+def test_the_next_waypoint_lies_spacing_along_the_detour():
+    planner = ArchivePlanner(_around_a_square(), link_radius=0.6, spacing=1.0, clearance_weight=0)
+    starts = torch.tensor([[0.0, 2.0], [0.0, 0.0]])
+    targets = torch.tensor([[4.0, 2.0], [4.0, 4.0]])
+    waypoints = planner.next_waypoints(starts, targets)
+    travelled = (waypoints - starts).norm(dim=-1)
+    assert ((travelled >= 1.0 - 1e-6) & (travelled <= 1.0 + 0.6)).all()
+    assert not ((waypoints > 1.01) & (waypoints < 2.99)).all(-1).any()  # none inside the square
+    # it is a point of the planned path: one link at most from plan()'s first waypoint
+    assert ((waypoints - planner.plan(starts, targets)[:, 0]).norm(dim=-1) <= 0.6).all()
+    # hopping from waypoint to waypoint gets there, around the square: about 6 hops of 1
+    position = starts
+    for _ in range(8):
+        position = planner.next_waypoints(position, targets)
+        assert not ((position > 1.01) & (position < 2.99)).all(-1).any()
+    assert torch.equal(position, targets)
+
+
+def test_a_target_nearer_than_spacing_or_out_of_reach_is_its_own_waypoint():
+    points = torch.tensor([[0.0, 0.0], [0.5, 0.0], [1.0, 0.0], [10.0, 0.0], [10.5, 0.0]])
+    planner = ArchivePlanner(points, link_radius=0.6, spacing=2.0)
+    starts = torch.tensor([[0.0, 0.0], [0.1, 0.0], [10.5, 0.0]])
+    targets = torch.tensor([[0.9, 0.1], [10.0, 0.0], [10.5, 0.0]])
+    assert torch.equal(planner.next_waypoints(starts, targets), targets)
+
+
+def test_too_large_an_archive_for_the_next_hop_table_is_refused(monkeypatch):
+    monkeypatch.setattr(archive_planner, "MAX_NEXT_HOP_CELLS", 10)
+    planner = ArchivePlanner(_around_a_square(), link_radius=0.6, spacing=1.0)
+    with pytest.raises(ValueError, match=r"all pairs of the \d+ archive cells; at most 10"):
+        planner.next_waypoints(torch.zeros(1, 2), torch.ones(1, 2))
+    with pytest.raises(ValueError, match=r"must both be \[n, 2\]"):
+        planner.next_waypoints(torch.zeros(2, 2), torch.zeros(3, 2))
