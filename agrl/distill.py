@@ -117,7 +117,7 @@ def make_student(
         >>> from torchrl.data import Bounded
         >>> student = make_student(4, 2, Bounded(-1.0, 1.0, shape=(2,)), hidden=(16,))
         >>> td = student(TensorDict(observation=torch.zeros(3, 4), policy_goal=torch.zeros(3, 2)))
-        >>> td["action"].shape, bool((td["action"] == td["action_pre_tanh"].tanh()).all())
+        >>> td["action"].shape, torch.allclose(td["action"], td["action_pre_tanh"].tanh())
         (torch.Size([3, 2]), True)
     """
     spec = single_action_spec(action_spec)

@@ -1,9 +1,11 @@
+import doctest
 import json
 import shutil
 
 import pytest
 import torch
 
+from agrl import distill
 from agrl.artifacts import read_csv
 from agrl.distill import (
     PRE_TANH_KEY,
@@ -25,6 +27,11 @@ DISTILL = [
     "distill.batch_size=256",
     "distill.hidden=[64,64]",
 ]
+
+
+def test_the_docstring_example_runs():
+    result = doctest.testmod(distill)
+    assert result.attempted > 0 and result.failed == 0
 
 
 @pytest.fixture(scope="module")
