@@ -10,8 +10,9 @@ policy gets (the observation and the target's code) with DAgger (Ross et al., 20
 1. the teacher (:class:`WaypointTeacher`): the learned actor aimed at the next waypoint of
    the archive's shortest path from the robot's current state to its goal, re-planned at
    every step (:meth:`~agrl.modules.ArchivePlanner.next_waypoints`);
-2. each iteration, ``distill.num_envs`` robots run one episode from archive starts toward
-   goals from the goal model's prior, as in training, each step acting as the teacher with
+2. each iteration, ``distill.num_envs`` robots run one episode toward goals from the goal
+   model's prior, as in training, from the env's start pose (``distill.start=fixed``, where
+   evaluation starts) or from archived states (``archive``), each step acting as the teacher with
    probability ``beta_decay ** iteration`` (1 at first) and as the student otherwise; every
    visited state is labelled with the teacher's pre-tanh action;
 3. the student regresses the teacher's pre-tanh actions (clipped to ``+-target_clip``: the
@@ -271,7 +272,7 @@ def run_distill(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) ->
     torch.manual_seed(cfg.seed)
     env = make_goal_env(cfg, goal_model, options.num_envs, seed=cfg.seed)
     archive = CellArchive.load(run_dir / ARCHIVE_DIR)
-    start_states(cfg, archive, env)
+    start_states(cfg, archive, env, setting="distill.start")
     teacher = _teacher(cfg, run_dir, env, archive)
     student = make_student(
         env.observation_spec["observation"].shape[-1],

@@ -30,7 +30,7 @@ from typing import Any
 
 import matplotlib.pyplot as plt
 import torch
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 from torchrl.collectors import Collector
 from torchrl.data import HERReplayBuffer, LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs import InitTracker
@@ -135,25 +135,32 @@ def _guide(
     )
 
 
-def start_states(cfg: DictConfig, archive: CellArchive | None, env: Any) -> None:
-    """Makes ``env``'s episodes start from the archive's valid states (``learn.start=archive``)."""
-    if cfg.learn.start == "fixed":
+def start_states(
+    cfg: DictConfig, archive: CellArchive | None, env: Any, setting: str = "learn.start"
+) -> None:
+    """Makes ``env``'s episodes start from the archive's valid states when the config's
+    ``setting`` (``learn.start``, ``distill.start``) is ``archive``; ``fixed`` leaves the
+    env's start pose."""
+    start = OmegaConf.select(cfg, setting)
+    if start not in ("fixed", "archive"):
+        raise ValueError(f"{setting}={start!r}: expected 'fixed' or 'archive'")
+    if start == "fixed":
         return
     base = env.base_env
     if not hasattr(base, "set_start_states"):
-        raise ValueError(f"learn.start=archive is not supported by {type(base).__name__}")
+        raise ValueError(f"{setting}=archive is not supported by {type(base).__name__}")
     states = archive.env_states["state"]
     # An exploration that ignores obstacles (explore=uniform, AGRL-) archives poses the robot
     # cannot be in; episodes start from the others.
     valid = base.is_valid_state(states).to(states.device)
     if not valid.any():
         raise ValueError(
-            f"learn.start=archive: none of the archive's {len(states)} states is a valid start "
-            f"(explore={cfg.explore.kind}); use learn.start=fixed"
+            f"{setting}=archive: none of the archive's {len(states)} states is a valid start "
+            f"(explore={cfg.explore.kind}); use {setting}=fixed"
         )
     if not valid.all():
         warnings.warn(
-            f"learn.start=archive: {int((~valid).sum())} of the archive's {len(states)} states "
+            f"{setting}=archive: {int((~valid).sum())} of the archive's {len(states)} states "
             f"are not valid starts (explore={cfg.explore.kind}); episodes start from the other "
             f"{int(valid.sum())}",
             stacklevel=2,

@@ -92,12 +92,13 @@ def test_dagger_acts_as_the_teacher_with_probability_beta(learned_room, open_roo
         assert not torch.allclose(acted[PRE_TANH_KEY], acted[TEACHER_KEY])
 
 
+@pytest.mark.parametrize("start", ["fixed", "archive"])
 def test_distillation_fits_the_teacher_and_writes_its_outputs(
-    learned_room, open_room, compose_config, tmp_path
+    learned_room, open_room, compose_config, tmp_path, start
 ):
     run_dir = tmp_path / "run"
     shutil.copytree(learned_room, run_dir)
-    result = run_distill(compose_config(*open_room, *DISTILL), run_dir)
+    result = run_distill(compose_config(*open_room, *DISTILL, f"distill.start={start}"), run_dir)
     rows = read_csv(run_dir / "distill.csv")
     assert [int(r["iteration"]) for r in rows] == [0, 1, 2]
     assert [float(r["beta"]) for r in rows] == [1.0, 0.5, 0.25]
@@ -134,3 +135,5 @@ def test_distillation_needs_the_learned_actor_and_waypoints(
         run_distill(no_waypoints, learned_room)
     with pytest.raises(ValueError, match="distill.beta_decay"):
         run_distill(compose_config(*open_room, "distill.beta_decay=2"), learned_room)
+    with pytest.raises(ValueError, match="distill.start='anywhere': expected 'fixed' or"):
+        run_distill(compose_config(*open_room, "distill.start=anywhere"), learned_room)
