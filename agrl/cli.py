@@ -22,7 +22,8 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
 from agrl.artifacts import write_config
-from agrl.config_check import type_errors
+from agrl.config_check import choice_errors, type_errors
+from agrl.modules.td3_update import LOSS_FUNCTIONS
 from agrl.pipeline import RUN_STAGES, Pipeline, summary_table
 from agrl.pipeline import STAGES as PIPELINE_STAGES
 from agrl.report import main_report
@@ -31,16 +32,18 @@ STAGES = (*PIPELINE_STAGES, "run", "recipe", "report")
 RECIPES_DIR = Path(importlib.resources.files("agrl.recipes"))
 USAGE = f"usage: agrl {{{'|'.join(STAGES)}}} [hydra overrides]   (agrl STAGE --help: the config)"
 CONFIG_ERROR = 2  # exit status of a bad command line or config, as argparse uses
+CHOICES = {"learn.loss_function": LOSS_FUNCTIONS}  # keys checked before any stage runs
 
 
 def _check_types(cfg: DictConfig) -> None:
     """Raises ValueError naming every value of ``cfg`` whose type differs from its default
-    (the config composed with the same group choices but no value overrides)."""
+    (the config composed with the same group choices but no value overrides), or that is
+    not one of the values :data:`CHOICES` allows."""
     hydra_cfg = HydraConfig.get()
     groups = {group for group in hydra_cfg.runtime.choices if not group.startswith("hydra")}
     choices = [o for o in hydra_cfg.overrides.task if o.split("=", 1)[0].lstrip("+~") in groups]
     reference = compose(hydra_cfg.job.config_name, overrides=choices)
-    errors = type_errors(cfg, reference)
+    errors = type_errors(cfg, reference) + choice_errors(cfg, CHOICES)
     if errors:
         raise ValueError("bad override: " + "; ".join(errors))
 

@@ -3,6 +3,7 @@ override (``learn.env_steps=abc``) fails at once with the key's name, not deep i
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
@@ -57,4 +58,17 @@ def type_errors(cfg: DictConfig, reference: DictConfig) -> list[str]:
             errors.append(f"{key}={value!r}: expected {expected} (the default is {default!r})")
 
     walk(values, defaults, "")
+    return errors
+
+
+def choice_errors(cfg: DictConfig, choices: Mapping[str, Sequence[str]]) -> list[str]:
+    """``key=value`` problems of ``cfg`` whose value is not one of ``choices[key]``.
+
+    Keys are dotted paths (``"learn.loss_function"``); keys absent from ``cfg`` are skipped.
+    """
+    errors = []
+    for key, allowed in choices.items():
+        value = OmegaConf.select(cfg, key, default=None)
+        if value is not None and value not in allowed:
+            errors.append(f"{key}={value!r}: expected one of {', '.join(allowed)}")
     return errors

@@ -297,6 +297,7 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
         policy_delay=learn.policy_delay,
         actor_lr=learn.actor_lr,
         critic_lr=learn.critic_lr,
+        loss_function=learn.loss_function,
     )
     buffer = _make_buffer(cfg, env)
     guide = _guide(cfg, env, policy, archive)

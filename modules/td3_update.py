@@ -19,6 +19,8 @@ from torchrl.objectives import SoftUpdate, TD3Loss
 
 from agrl.modules.actor_critic import single_action_spec
 
+LOSS_FUNCTIONS = ("l2", "smooth_l1", "l1")
+
 
 class TD3Update:
     """TD3 (Fujimoto et al., 2018) gradient steps on replay batches.
@@ -48,13 +50,17 @@ class TD3Update:
         actor_lr: Adam learning rate of the actor.
         critic_lr: Adam learning rate of the critics.
         loss_function: critic regression loss, ``"l2"`` (the original TD3), ``"smooth_l1"``
-            or ``"l1"``.
+            or ``"l1"``. Under ``"l1"`` every transition pulls the critic with the same
+            strength whatever its error, so the large errors of far goals under an
+            unbounded reward (the paper's -MSE) do not drown the small Q differences near
+            a goal.
         deactivate_vmap: evaluate the twin critics one after the other instead of with
             ``torch.vmap`` (measured faster on CPU at these sizes: vmap's batched linear
             layers cost more than two plain ones).
 
     Raises:
-        ValueError: ``policy_delay < 1`` or an unbounded action spec.
+        ValueError: ``policy_delay < 1``, an unknown ``loss_function`` or an unbounded
+            action spec.
 
     Example:
         >>> import torch
@@ -95,6 +101,10 @@ class TD3Update:
     ) -> None:
         if isinstance(policy_delay, bool) or not isinstance(policy_delay, int) or policy_delay < 1:
             raise ValueError(f"policy_delay must be an int >= 1, got {policy_delay!r}")
+        if loss_function not in LOSS_FUNCTIONS:
+            raise ValueError(
+                f"loss_function must be one of {LOSS_FUNCTIONS}, got {loss_function!r}"
+            )
         self.loss = TD3Loss(
             actor,
             critic,

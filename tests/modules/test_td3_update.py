@@ -137,6 +137,17 @@ def test_batched_env_action_spec_and_bad_policy_delay():
         make_update(policy_delay=0)
 
 
+@pytest.mark.parametrize("loss_function", ["l1", "smooth_l1"])
+def test_critic_regression_loss_is_configurable(loss_function):
+    update = make_update(gamma=0.5, loss_function=loss_function)
+    assert update.loss.loss_function == loss_function
+    batch = replay_batch()
+    losses = torch.stack([update(batch)["loss_qvalue"] for _ in range(150)])
+    assert losses[-10:].mean() < 0.6 * losses[:10].mean()  # l1 falls slowest: 1.82 -> 0.92
+    with pytest.raises(ValueError, match=r"loss_function must be one of .*'huber'"):
+        make_update(loss_function="huber")
+
+
 def test_docstring_examples_run():
     result = doctest.testmod(td3_update)
     assert result.attempted > 0 and result.failed == 0

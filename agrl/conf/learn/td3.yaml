@@ -18,6 +18,7 @@ tau: 0.005                     # target-network soft-update rate
 policy_noise: 0.2              # TD3 target-policy smoothing noise (std)
 noise_clip: 0.5                # ... and its clip
 policy_delay: 2                # critic steps per actor step
+loss_function: l2              # critic regression loss: l2 (the original TD3) | smooth_l1 | l1
 actor_lr: 1.0e-3
 critic_lr: 1.0e-3
 exploration_sigma: 0.3         # std of the Gaussian exploration noise at the start ...
