@@ -35,7 +35,7 @@ CONFIG_ERROR = 2  # exit status of a bad command line or config, as argparse use
 CHOICES = {"learn.loss_function": LOSS_FUNCTIONS}  # keys checked before any stage runs
 
 
-def _check_types(cfg: DictConfig) -> None:
+def _check_overrides(cfg: DictConfig) -> None:
     """Raises ValueError naming every value of ``cfg`` whose type differs from its default
     (the config composed with the same group choices but no value overrides), or that is
     not one of the values :data:`CHOICES` allows."""
@@ -49,7 +49,7 @@ def _check_types(cfg: DictConfig) -> None:
 
 
 def _run(stage: str, cfg: DictConfig) -> None:
-    _check_types(cfg)
+    _check_overrides(cfg)
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     if cfg.threads:
