@@ -23,6 +23,7 @@ from omegaconf import DictConfig
 
 from agrl.artifacts import write_config
 from agrl.config_check import choice_errors, type_errors
+from agrl.learn import START_CHOICES
 from agrl.modules.td3_update import LOSS_FUNCTIONS
 from agrl.pipeline import RUN_STAGES, Pipeline, summary_table
 from agrl.pipeline import STAGES as PIPELINE_STAGES
@@ -32,7 +33,11 @@ STAGES = (*PIPELINE_STAGES, "run", "recipe", "report")
 RECIPES_DIR = Path(importlib.resources.files("agrl.recipes"))
 USAGE = f"usage: agrl {{{'|'.join(STAGES)}}} [hydra overrides]   (agrl STAGE --help: the config)"
 CONFIG_ERROR = 2  # exit status of a bad command line or config, as argparse uses
-CHOICES = {"learn.loss_function": LOSS_FUNCTIONS}  # keys checked before any stage runs
+CHOICES = {  # keys checked before any stage runs
+    "learn.loss_function": LOSS_FUNCTIONS,
+    "learn.start": START_CHOICES,
+    "distill.start": START_CHOICES,
+}
 
 
 def _check_overrides(cfg: DictConfig) -> None:

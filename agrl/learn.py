@@ -135,6 +135,9 @@ def _guide(
     )
 
 
+START_CHOICES = ("fixed", "archive")  # learn.start, distill.start
+
+
 def start_states(
     cfg: DictConfig, archive: CellArchive | None, env: Any, setting: str = "learn.start"
 ) -> None:
@@ -142,7 +145,7 @@ def start_states(
     ``setting`` (``learn.start``, ``distill.start``) is ``archive``; ``fixed`` leaves the
     env's start pose."""
     start = OmegaConf.select(cfg, setting)
-    if start not in ("fixed", "archive"):
+    if start not in START_CHOICES:
         raise ValueError(f"{setting}={start!r}: expected 'fixed' or 'archive'")
     if start == "fixed":
         return

@@ -105,6 +105,7 @@ def test_bad_command_lines_exit_2(tmp_path, capsys):
         ("learn.gamma=[0.9]", "learn.gamma=[0.9]: expected a number"),
         ("learn.her=maybe", "learn.her='maybe': expected a bool"),
         ("learn.loss_function=huber", "learn.loss_function='huber': expected one of l2, "),
+        ("learn.start=anywhere", "learn.start='anywhere': expected one of fixed, archive"),
     ],
 )
 def test_a_value_of_the_wrong_type_exits_2_naming_the_key(tmp_path, capsys, override, message):
