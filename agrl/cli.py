@@ -22,7 +22,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
 from agrl.artifacts import write_config
-from agrl.config_check import choice_errors, type_errors
+from agrl.config_check import choice_errors, range_errors, type_errors
 from agrl.learn import START_CHOICES
 from agrl.modules.td3_update import LOSS_FUNCTIONS
 from agrl.pipeline import RUN_STAGES, Pipeline, summary_table
@@ -38,17 +38,22 @@ CHOICES = {  # keys checked before any stage runs
     "learn.start": START_CHOICES,
     "distill.start": START_CHOICES,
 }
+RANGES = {  # shares and probabilities, also checked before any stage runs
+    "learn.her_ratio": (0.0, 1.0),
+    "learn.guide_fraction": (0.0, 1.0),
+    "distill.beta_decay": (0.0, 1.0),
+}
 
 
 def _check_overrides(cfg: DictConfig) -> None:
     """Raises ValueError naming every value of ``cfg`` whose type differs from its default
     (the config composed with the same group choices but no value overrides), or that is
-    not one of the values :data:`CHOICES` allows."""
+    not one of the values :data:`CHOICES` allows, or outside its :data:`RANGES`."""
     hydra_cfg = HydraConfig.get()
     groups = {group for group in hydra_cfg.runtime.choices if not group.startswith("hydra")}
     choices = [o for o in hydra_cfg.overrides.task if o.split("=", 1)[0].lstrip("+~") in groups]
     reference = compose(hydra_cfg.job.config_name, overrides=choices)
-    errors = type_errors(cfg, reference) + choice_errors(cfg, CHOICES)
+    errors = type_errors(cfg, reference) + choice_errors(cfg, CHOICES) + range_errors(cfg, RANGES)
     if errors:
         raise ValueError("bad override: " + "; ".join(errors))
 

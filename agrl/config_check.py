@@ -72,3 +72,18 @@ def choice_errors(cfg: DictConfig, choices: Mapping[str, Sequence[str]]) -> list
         if value is not None and value not in allowed:
             errors.append(f"{key}={value!r}: expected one of {', '.join(allowed)}")
     return errors
+
+
+def range_errors(cfg: DictConfig, ranges: Mapping[str, tuple[float, float]]) -> list[str]:
+    """``key=value`` problems of ``cfg`` whose number lies outside ``ranges[key]`` (closed).
+
+    Keys are dotted paths (``"learn.her_ratio"``); keys absent from ``cfg`` and values that
+    are not numbers (:func:`type_errors` names those) are skipped.
+    """
+    errors = []
+    for key, (low, high) in ranges.items():
+        value = OmegaConf.select(cfg, key, default=None)
+        number = isinstance(value, (int, float)) and not isinstance(value, bool)
+        if number and not low <= value <= high:
+            errors.append(f"{key}={value!r}: expected a value in [{low:g}, {high:g}]")
+    return errors

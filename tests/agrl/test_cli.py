@@ -106,6 +106,8 @@ def test_bad_command_lines_exit_2(tmp_path, capsys):
         ("learn.her=maybe", "learn.her='maybe': expected a bool"),
         ("learn.loss_function=huber", "learn.loss_function='huber': expected one of l2, "),
         ("learn.start=anywhere", "learn.start='anywhere': expected one of fixed, archive"),
+        ("learn.her_ratio=1.5", "learn.her_ratio=1.5: expected a value in [0, 1]"),
+        ("distill.beta_decay=-0.5", "distill.beta_decay=-0.5: expected a value in [0, 1]"),
     ],
 )
 def test_a_value_of_the_wrong_type_exits_2_naming_the_key(tmp_path, capsys, override, message):
