@@ -8,7 +8,8 @@ updates_per_step: 0.05         # gradient steps per env step (the original: 20 p
 batch_size: 1024               # transitions per gradient step
 buffer_size: 1500000           # replay capacity (transitions; >= env_steps for learn.her)
 her: false                     # hindsight relabelling (TorchRL's HERReplayBuffer; not in the paper)
-her_ratio: 0.8                 # share of each sampled batch whose goal is relabelled
+her_ratio: 0.8                 # share of each sampled batch whose goal is relabelled (1.0: all;
+                               # the paper's mse reward learns best so, with l1: README)
 her_strategy: future           # future | final | episode | random
 guide_fraction: 0.0            # share of training episodes whose behaviour follows waypoints
                                # planned through the archive to their goal (env.waypoints'
