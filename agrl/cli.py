@@ -23,6 +23,7 @@ from omegaconf import DictConfig
 
 from agrl.artifacts import write_config
 from agrl.config_check import choice_errors, range_errors, type_errors
+from agrl.distill import TEACHER_CHOICES
 from agrl.learn import START_CHOICES
 from agrl.modules.td3_update import LOSS_FUNCTIONS
 from agrl.pipeline import RUN_STAGES, Pipeline, summary_table
@@ -37,6 +38,7 @@ CHOICES = {  # keys checked before any stage runs
     "learn.loss_function": LOSS_FUNCTIONS,
     "learn.start": START_CHOICES,
     "distill.start": START_CHOICES,
+    "distill.teacher": TEACHER_CHOICES,
 }
 RANGES = {  # shares and probabilities, also checked before any stage runs
     "learn.her_ratio": (0.0, 1.0),

@@ -7,9 +7,13 @@ nothing else, and most targets on ``dots`` need a detour. This stage turns the p
 the learned policy into a teacher and trains a *student* that gets exactly what the paper's
 policy gets (the observation and the target's code) with DAgger (Ross et al., 2011):
 
-1. the teacher (:class:`WaypointTeacher`): the learned actor aimed at the next waypoint of
-   the archive's shortest path from the robot's current state to its goal, re-planned at
-   every step (:meth:`~agrl.modules.ArchivePlanner.next_waypoints`);
+1. the teacher (:class:`WaypointTeacher`): the learned actor aimed at a waypoint of the
+   archive's shortest path to its goal: with ``distill.teacher=track`` the current waypoint
+   of a path planned at the episode's start, followed as the waypoint evaluation follows
+   it and planned again from where the robot is once it strays ``distill.replan_distance``
+   (:class:`~agrl.modules.WaypointTracker`); with ``replan`` the waypoint one ``spacing``
+   ahead on the path from the current state, re-planned at every step
+   (:meth:`~agrl.modules.ArchivePlanner.next_waypoints`);
 2. each iteration, ``distill.num_envs`` robots run one episode toward goals from the goal
    model's prior, as in training, from the env's start pose (``distill.start=fixed``, where
    evaluation starts) or from archived states (``archive``), each step acting as the teacher with
@@ -61,7 +65,13 @@ from agrl.explore import ARCHIVE_DIR
 from agrl.her import GoalRelabeler
 from agrl.learn import ACTOR_FILE, start_states
 from agrl.loggers import log_figures, log_metrics
-from agrl.modules import ArchivePlanner, CellArchive, load_goal_model, make_td3_actor_critic
+from agrl.modules import (
+    ArchivePlanner,
+    CellArchive,
+    WaypointTracker,
+    load_goal_model,
+    make_td3_actor_critic,
+)
 from agrl.modules.actor_critic import single_action_spec
 
 STUDENT_FILE = "student.pt"
@@ -71,6 +81,7 @@ CURVE_FIGURE = "distill_curve.png"
 TRAJECTORY_FIGURE = "trajectories_distilled.png"
 PRE_TANH_KEY = "action_pre_tanh"
 TEACHER_KEY = "teacher_action_pre_tanh"
+TEACHER_CHOICES = ("track", "replan")  # distill.teacher
 COLUMNS = (
     "iteration",
     "beta",
@@ -135,8 +146,8 @@ def make_student(
 
 
 class WaypointTeacher:
-    """``td -> pre-tanh action``: the learned actor aimed at the next waypoint of the
-    archive's shortest path from the state to its goal.
+    """``td -> pre-tanh action``: the learned actor aimed at a waypoint of the archive's
+    shortest path from the state to its goal.
 
     Args:
         actor: the actor of :func:`~agrl.modules.make_td3_actor_critic` for a ``[-1, 1]``
@@ -144,13 +155,21 @@ class WaypointTeacher:
         relabeler: the env's goal inputs (writes a waypoint's code, policy goal and
             robot-frame goal where the goal's were).
         planner: the archive's shortest paths.
+        tracker: each robot's current waypoint on a path planned at its episode's start
+            (it reads ``"step_count"``); ``None``: the waypoint one ``spacing`` ahead on
+            the path from the current state
+            (:meth:`~agrl.modules.ArchivePlanner.next_waypoints`).
 
     Raises:
         ValueError: an actor whose module does not end with a tanh.
     """
 
     def __init__(
-        self, actor: TensorDictModule, relabeler: GoalRelabeler, planner: ArchivePlanner
+        self,
+        actor: TensorDictModule,
+        relabeler: GoalRelabeler,
+        planner: ArchivePlanner,
+        tracker: WaypointTracker | None = None,
     ) -> None:
         layers = list(getattr(actor, "module", []))
         if not layers or not isinstance(layers[-1], nn.Tanh):
@@ -163,11 +182,16 @@ class WaypointTeacher:
         self.trunk = nn.Sequential(*layers[:-1])
         self.relabeler = relabeler
         self.planner = planner
+        self.tracker = tracker
 
     @torch.no_grad()
     def __call__(self, td: TensorDictBase) -> torch.Tensor:
         inputs = td.exclude("next").clone()
-        waypoints = self.planner.next_waypoints(inputs["achieved_goal"], inputs["goal_state"])
+        achieved, goal = inputs["achieved_goal"], inputs["goal_state"]
+        if self.tracker is None:
+            waypoints = self.planner.next_waypoints(achieved, goal)
+        else:
+            waypoints = self.tracker(achieved, goal, first=inputs["step_count"] == 0)
         self.relabeler.write_goal(inputs, waypoints, prefixes=((),))
         return self.trunk(torch.cat([inputs[key] for key in self.in_keys], dim=-1))
 
@@ -236,7 +260,11 @@ def _teacher(
             f"{path} does not fit learn.actor_hidden={list(cfg.learn.actor_hidden)}: {error}"
         ) from error
     actor.requires_grad_(False)
-    return WaypointTeacher(actor, GoalRelabeler(env), make_planner(options, archive.goals))
+    planner = make_planner(options, archive.goals)
+    tracker = None
+    if cfg.distill.teacher == "track":
+        tracker = WaypointTracker(planner, options.reach_radius, cfg.distill.replan_distance)
+    return WaypointTeacher(actor, GoalRelabeler(env), planner, tracker)
 
 
 def _curve(path: Path, rows: list[dict[str, float]], teacher: float, policy: float) -> None:
@@ -268,6 +296,10 @@ def run_distill(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) ->
         )
     if not 0 <= options.beta_decay <= 1:
         raise ValueError(f"distill.beta_decay must be in [0, 1], got {options.beta_decay}")
+    if options.teacher not in TEACHER_CHOICES:
+        raise ValueError(
+            f"distill.teacher={options.teacher!r}: expected one of {', '.join(TEACHER_CHOICES)}"
+        )
     goal_model = load_goal_model(run_dir / GOAL_MODEL_FILE, device=cfg.device)
     torch.manual_seed(cfg.seed)
     env = make_goal_env(cfg, goal_model, options.num_envs, seed=cfg.seed)

@@ -42,3 +42,4 @@ from agrl.modules.vae import VAELoss as VAELoss
 from agrl.modules.vqvae import VQVAE as VQVAE
 from agrl.modules.vqvae import VQVAELoss as VQVAELoss
 from agrl.modules.waypoint_goals import WaypointGoals as WaypointGoals
+from agrl.modules.waypoint_tracker import WaypointTracker as WaypointTracker

@@ -4,6 +4,7 @@ import shutil
 
 import pytest
 import torch
+from torchrl.envs.utils import step_mdp
 
 from agrl import distill
 from agrl.artifacts import read_csv
@@ -18,7 +19,8 @@ from agrl.distill import (
 from agrl.evaluate import POLICY_GOAL, make_goal_env, make_planner
 from agrl.her import GoalRelabeler
 from agrl.learn import run_learn
-from agrl.modules import CellArchive, load_goal_model, make_td3_actor_critic
+from agrl.modules import CellArchive, WaypointTracker, load_goal_model, make_td3_actor_critic
+from agrl.modules.waypoint_goals import waypoint_at
 
 DISTILL = [
     "distill.iterations=3",
@@ -56,6 +58,14 @@ def _env_and_teacher(cfg, run_dir):
     return env, actor, WaypointTeacher(actor, GoalRelabeler(env), planner), planner
 
 
+def _label_matches_the_actor_at(env, actor, td, label, waypoints):
+    inputs = td.clone()
+    GoalRelabeler(env).write_goal(inputs, waypoints, prefixes=((),))
+    with torch.no_grad():
+        assert torch.allclose(label.tanh(), actor(inputs)["action"], atol=1e-6)
+    assert not torch.equal(inputs["observation"], td["observation"])
+
+
 def test_the_teacher_is_the_actor_aimed_at_the_next_waypoint(
     learned_room, open_room, compose_config
 ):
@@ -65,14 +75,30 @@ def test_the_teacher_is_the_actor_aimed_at_the_next_waypoint(
     before = td.clone()
     label = teacher(td)
     assert (td == before).all()  # the teacher works on a copy
-    inputs = td.clone()
     waypoints = planner.next_waypoints(td["achieved_goal"], td["goal_state"])
-    GoalRelabeler(env).write_goal(inputs, waypoints, prefixes=((),))
-    with torch.no_grad():
-        assert torch.allclose(label.tanh(), actor(inputs)["action"], atol=1e-6)
-    assert not torch.equal(inputs["observation"], td["observation"])
+    _label_matches_the_actor_at(env, actor, td, label, waypoints)
     with pytest.raises(ValueError, match="ending with nn.Tanh"):
         WaypointTeacher(make_student(4, 2, env.action_spec), GoalRelabeler(env), planner)
+
+
+def test_the_tracking_teacher_aims_at_the_current_waypoint_of_its_plan(
+    learned_room, open_room, compose_config
+):
+    cfg = compose_config(*open_room)
+    env, actor, _, planner = _env_and_teacher(cfg, learned_room)
+    tracker = WaypointTracker(planner, reach_radius=15.0, replan_distance=40.0)
+    teacher = WaypointTeacher(actor, GoalRelabeler(env), planner, tracker)
+    td = env.reset()
+    label = teacher(td)  # the first step of the episode: a plan from the start
+    plans = planner.plan(td["achieved_goal"], td["goal_state"])
+    assert torch.allclose(tracker.waypoints[:, : plans.shape[1]], plans)
+    _label_matches_the_actor_at(env, actor, td, label, plans[:, 0])
+    td = step_mdp(env.step(td.set("action", label.tanh())))
+    assert (td["step_count"] == 1).all()
+    label = teacher(td)  # not planned again: the same paths
+    assert torch.allclose(tracker.waypoints[:, : plans.shape[1]], plans)
+    current = waypoint_at(tracker.waypoints, tracker.index)
+    _label_matches_the_actor_at(env, actor, td, label, current)
 
 
 def test_dagger_acts_as_the_teacher_with_probability_beta(learned_room, open_room, compose_config):
@@ -92,13 +118,14 @@ def test_dagger_acts_as_the_teacher_with_probability_beta(learned_room, open_roo
         assert not torch.allclose(acted[PRE_TANH_KEY], acted[TEACHER_KEY])
 
 
-@pytest.mark.parametrize("start", ["fixed", "archive"])
+@pytest.mark.parametrize(("start", "teacher"), [("fixed", "replan"), ("archive", "track")])
 def test_distillation_fits_the_teacher_and_writes_its_outputs(
-    learned_room, open_room, compose_config, tmp_path, start
+    learned_room, open_room, compose_config, tmp_path, start, teacher
 ):
     run_dir = tmp_path / "run"
     shutil.copytree(learned_room, run_dir)
-    result = run_distill(compose_config(*open_room, *DISTILL, f"distill.start={start}"), run_dir)
+    overrides = (*DISTILL, f"distill.start={start}", f"distill.teacher={teacher}")
+    result = run_distill(compose_config(*open_room, *overrides), run_dir)
     rows = read_csv(run_dir / "distill.csv")
     assert [int(r["iteration"]) for r in rows] == [0, 1, 2]
     assert [float(r["beta"]) for r in rows] == [1.0, 0.5, 0.25]
@@ -137,3 +164,5 @@ def test_distillation_needs_the_learned_actor_and_waypoints(
         run_distill(compose_config(*open_room, "distill.beta_decay=2"), learned_room)
     with pytest.raises(ValueError, match="distill.start='anywhere': expected 'fixed' or"):
         run_distill(compose_config(*open_room, "distill.start=anywhere"), learned_room)
+    with pytest.raises(ValueError, match="distill.teacher='oracle': expected one of track"):
+        run_distill(compose_config(*open_room, "distill.teacher=oracle"), learned_room)

@@ -8,5 +8,9 @@ batch_size: 1024               # labels per Adam step
 lr: 1.0e-3                     # Adam learning rate
 hidden: [256, 256, 256]        # the student's MLP widths (the teacher's actor: learn.actor_hidden)
 target_clip: 3.0               # teacher pre-tanh actions clipped to +-this (tanh(3) = 0.995)
+teacher: replan                # the teacher's waypoint: replan: one spacing ahead on the path from
+                               # the current state, re-planned every step | track: the current one
+                               # of a path planned at the episode's start (agrl.modules.WaypointTracker)
+replan_distance: 40.0          # track: a robot this far from its waypoint gets a new plan (units)
 start: fixed                   # rollouts from the env's start pose (fixed, where evaluation
                                # starts) | from the archive's states (archive)
