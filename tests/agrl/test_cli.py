@@ -106,6 +106,7 @@ def test_bad_command_lines_exit_2(tmp_path, capsys):
         ("learn.her=maybe", "learn.her='maybe': expected a bool"),
         ("learn.loss_function=huber", "learn.loss_function='huber': expected one of l2, "),
         ("learn.start=anywhere", "learn.start='anywhere': expected one of fixed, archive"),
+        ("distill.teacher=oracle", "distill.teacher='oracle': expected one of track, replan"),
         ("learn.her_ratio=1.5", "learn.her_ratio=1.5: expected a value in [0, 1]"),
         ("distill.beta_decay=-0.5", "distill.beta_decay=-0.5: expected a value in [0, 1]"),
     ],

@@ -19,7 +19,8 @@ success_threshold: 10.0        # evaluation: a target is reached within 10 units
 robot_frame_goal: true         # learning: append the decoded goal in the robot frame to the
                                # observation (the lever reference/learning-notes.md measured)
 robot_frame_scale: 100.0       # ... divided by this (600, the map size, leaves near goals
-                               # within +-0.04 for 25 units: TD3 then fails to reach them)
+                               # within +-0.04 for 25 units: TD3 then fails to reach them;
+                               # the mse reward's recipe needs 25 to stop on its goals: README)
 train_start: archive           # learning: episodes start from archived states (learn.start)
 waypoints:                     # evaluation: also follow waypoints planned through the exploration
                                # archive (agrl.modules.ArchivePlanner; not in the paper;
