@@ -1,7 +1,8 @@
 """The ``agrl`` command: ``agrl <stage> [hydra overrides]``.
 
-Stages: ``explore``, ``discover``, ``learn``, ``run`` (these three in order), ``distill``
-(after ``learn``: the waypoint agent taught to a policy given only the target). Each takes Hydra
+Stages: ``explore``, ``discover``, ``learn``, ``distill`` (after ``learn``: the waypoint agent
+taught to a policy given only the target), ``run`` (the stages of ``run_stages`` in order: the
+first three, and ``distill`` on ``dots`` with the mse reward). Each takes Hydra
 overrides of ``agrl/conf`` (``env=arm_capsule``, ``explore.env_steps=200000``, ``seed=3``,
 ``run_dir=PATH``, ``-m`` for a multirun sweep); ``agrl <stage> --help`` lists the config.
 ``agrl recipe NAME [overrides]`` runs one of the paper's experiments (``recipes/NAME.yaml``:
@@ -26,8 +27,8 @@ from agrl.config_check import choice_errors, range_errors, type_errors
 from agrl.distill import TEACHER_CHOICES
 from agrl.learn import START_CHOICES
 from agrl.modules.td3_update import LOSS_FUNCTIONS
-from agrl.pipeline import RUN_STAGES, Pipeline, summary_table
 from agrl.pipeline import STAGES as PIPELINE_STAGES
+from agrl.pipeline import Pipeline, run_stages, summary_table
 from agrl.report import main_report
 
 STAGES = (*PIPELINE_STAGES, "run", "recipe", "report")
@@ -53,7 +54,11 @@ def _check_overrides(cfg: DictConfig) -> None:
     not one of the values :data:`CHOICES` allows, or outside its :data:`RANGES`."""
     hydra_cfg = HydraConfig.get()
     groups = {group for group in hydra_cfg.runtime.choices if not group.startswith("hydra")}
-    choices = [o for o in hydra_cfg.overrides.task if o.split("=", 1)[0].lstrip("+~") in groups]
+    choices = [  # group choices and deletions (``~tuning_reward``: no longer among the groups)
+        o
+        for o in hydra_cfg.overrides.task
+        if o.startswith("~") or o.split("=", 1)[0].lstrip("+") in groups
+    ]
     reference = compose(hydra_cfg.job.config_name, overrides=choices)
     errors = type_errors(cfg, reference) + choice_errors(cfg, CHOICES) + range_errors(cfg, RANGES)
     if errors:
@@ -67,7 +72,7 @@ def _run(stage: str, cfg: DictConfig) -> None:
     if cfg.threads:
         torch.set_num_threads(cfg.threads)
     write_config(run_dir, cfg)
-    names = list(RUN_STAGES) if stage == "run" else [stage]
+    names = run_stages(cfg) if stage == "run" else [stage]
     outcomes = Pipeline(cfg, run_dir).run(names)
     print(f"run directory: {run_dir}")
     print(summary_table(outcomes))

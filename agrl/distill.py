@@ -343,7 +343,10 @@ def run_distill(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) ->
         row = {"iteration": iteration, "beta": policy.beta, "labels": len(labels)}
         row.update({"distill/loss": float(loss.detach()), **result.as_metrics()})
         rows.append(row)
-        log_metrics(logger, {k: v for k, v in row.items() if k != "labels"}, step=len(labels))
+        # under distill/ in the streams: eval/... there is the learned policy's, by env steps
+        streamed = {k if k.startswith("distill/") else f"distill/{k}": v for k, v in row.items()}
+        del streamed["distill/labels"]  # the step
+        log_metrics(logger, streamed, step=len(labels))
         write_csv(run_dir / DISTILL_CSV, COLUMNS, [[r[k] for k in COLUMNS] for r in rows])
         bar.set_postfix(success=f"{result.success:.2f}", loss=f"{row['distill/loss']:.3f}")
     bar.close()

@@ -119,8 +119,24 @@ STAGES: dict[str, Stage] = {
         ),
     )
 }
-# What `agrl run` runs (distill is its own command: it needs a waypoint planner).
-RUN_STAGES = ("explore", "discover", "learn")
+
+
+def run_stages(cfg: DictConfig) -> list[str]:
+    """The stages ``agrl run`` runs, in order: ``cfg.run_stages``, checked.
+
+    Raises:
+        ValueError: naming an entry that is not a stage, or a stage before one it reads from.
+    """
+    names = list(cfg.run_stages)
+    for position, name in enumerate(names):
+        if name not in STAGES:
+            raise ValueError(
+                f"run_stages: unknown stage {name!r}: expected among {', '.join(STAGES)}"
+            )
+        later = [source for source in STAGES[name].inputs if source in names[position:]]
+        if later:
+            raise ValueError(f"run_stages: {name!r} reads from {later[0]!r}, which comes after it")
+    return names
 
 
 @dataclass(frozen=True)

@@ -4,6 +4,7 @@ defaults:
   - config
   - override env: diffdrive_dots
   - override hydra/launcher: joblib
+  - override tuning_reward: null  # the paper's TD3 settings, not the mse reward's recipe on dots
   - _self_
 
 recipe: mobile_continuous_vs_discrete

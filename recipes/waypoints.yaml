@@ -7,12 +7,12 @@
 defaults:
   - config
   - override env: diffdrive_dots
+  - override reward: exp
   - override hydra/launcher: joblib
   - _self_
 
 recipe: waypoints
 label: AGRL exp HER
-reward: exp
 threads: 1
 learn:
   her: true

@@ -37,6 +37,9 @@ TINY_PIPELINE = [
     "learn.checkpoint_every=640",
     "learn.eval_targets=16",
     "learn.batch_size=64",
+    "distill.iterations=1",  # `agrl run` distils on dots with the mse reward (run_stages)
+    "distill.num_envs=8",
+    "distill.steps_per_iteration=5",
 ]
 
 

@@ -18,6 +18,9 @@ TINY = [
     "learn.warmup_frames=800",
     "learn.eval_targets=16",
     "learn.batch_size=64",
+    "distill.iterations=1",  # agrl run distils on dots with the mse reward (run_stages)
+    "distill.num_envs=16",
+    "distill.steps_per_iteration=5",
 ]
 
 
@@ -38,12 +41,33 @@ def test_explore_and_discover_write_their_artifacts(tmp_path):
     for figure in ("exploration.png", "goal_space.png", "learning_curve.png", "trajectories.png"):
         assert (run_dir / figure).stat().st_size > 10_000
     assert "seed: 0" in (run_dir / "config.yaml").read_text()
-    # `run` stops after learning; `distill` then teaches its waypoint agent to a student
-    assert (run_dir / "actor.pt").is_file() and not (run_dir / "distill.json").exists()
-    small = ["distill.iterations=1", "distill.num_envs=8", "distill.steps_per_iteration=5"]
-    assert main(["distill", f"run_dir={run_dir}", *TINY, *small]) == 0
+    # on dots with the mse reward, `run` also distils its waypoint agent into a student
     assert json.loads((run_dir / "distill.json").read_text())["student"]["n_targets"] == 16
     assert json.loads((run_dir / "stages" / "distill.json").read_text())["finished"]
+
+
+@pytest.mark.parametrize("overrides", [["~tuning_reward"], ["run_stages=[explore,discover,learn]"]])
+def test_run_stops_after_learning_unless_run_stages_says_otherwise(tmp_path, overrides):
+    run_dir = tmp_path / "run"
+    assert main(["run", f"run_dir={run_dir}", *TINY, *overrides]) == 0
+    assert (run_dir / "actor.pt").is_file() and not (run_dir / "distill.json").exists()
+    small = ["distill.iterations=1", "distill.num_envs=8", "distill.steps_per_iteration=5"]
+    assert main(["distill", f"run_dir={run_dir}", *TINY, *overrides, *small]) == 0
+    assert json.loads((run_dir / "distill.json").read_text())["student"]["n_targets"] == 16
+
+
+@pytest.mark.parametrize(
+    ("stages", "message"),
+    [
+        ("[explore,plan]", "run_stages: unknown stage 'plan': expected among explore, discover"),
+        ("[explore,learn,discover]", "run_stages: 'learn' reads from 'discover', which comes"),
+    ],
+)
+def test_bad_run_stages_are_refused_before_any_stage_runs(tmp_path, capsys, stages, message):
+    run_dir = tmp_path / "run"
+    assert main(["run", f"run_dir={run_dir}", f"run_stages={stages}"]) == CONFIG_ERROR
+    assert message in capsys.readouterr().err
+    assert not (run_dir / "stages").exists()
 
 
 def test_uniform_baseline_on_the_arm(tmp_path):
@@ -63,16 +87,36 @@ def test_the_whole_pipeline_on_the_arm(tmp_path):
 
 
 def test_the_arm_learns_with_its_own_defaults_unless_overridden(compose_config):
-    for goal_space in ("vae", "joint"):
+    for goal_space in ("vae", "vqvae", "joint"):
         cfg = compose_config("env=arm_capsule", f"goal_space={goal_space}")
         assert (cfg.reward, cfg.reward_sigma2, cfg.learn.her) == ("exp", 0.2, True)
         assert cfg.env.robot_frame_goal and cfg.env.robot_frame_scale == 0.5
+        assert list(cfg.run_stages) == ["explore", "discover", "learn"]
     vae = compose_config("env=arm_capsule").goal_space.model
     assert (vae.latent_dim, vae.normalize) == (7, True)
     assert compose_config("env=arm_capsule", "reward=mse").reward == "mse"
-    mobile = compose_config()  # the paper's settings
-    assert mobile.reward == "mse" and not mobile.learn.her
-    assert mobile.goal_space.model.latent_dim == 2
+
+
+def test_dots_learns_the_mse_reward_with_its_recipe_and_the_paper_settings_on_request(
+    compose_config,
+):
+    recipe = compose_config()  # dots, Go-Explore, VAE, mse: tuning_reward/diffdrive_dots_vae_mse
+    assert recipe.reward == "mse" and recipe.goal_space.model.latent_dim == 2
+    learn = recipe.learn
+    assert (learn.her, learn.her_ratio, learn.loss_function, learn.env_steps) == (
+        True,
+        1.0,
+        "l1",
+        400_000,
+    )
+    assert recipe.env.robot_frame_scale == 25 and recipe.env.waypoints.spacing == 20
+    assert list(recipe.run_stages) == ["explore", "discover", "learn", "distill"]
+    assert compose_config("learn.her_ratio=0.5").learn.her_ratio == 0.5  # the command line wins
+    for overrides in (["~tuning_reward"], ["reward=exp"], ["reward=log"], ["goal_space=vqvae"]):
+        paper = compose_config(*overrides)  # agrl/conf/learn/td3.yaml's TD3 settings
+        assert not paper.learn.her and paper.learn.loss_function == "l2"
+        assert paper.env.robot_frame_scale == 100.0
+        assert list(paper.run_stages) == ["explore", "discover", "learn"]
 
 
 @pytest.mark.slow

@@ -16,6 +16,8 @@ def test_the_csv_logger_streams_the_fixed_metric_names(tmp_path, tiny):
         assert [int(r.split(",")[0]) for r in rows] == expected, name
     assert (scalars / "explore" / "coverage.csv").is_file()
     assert (scalars / "discover" / "feasibility.csv").is_file()
+    # the student of `agrl run`'s distillation (dots, mse) streams apart, by labelled states
+    assert (scalars / "distill" / "eval" / "success.csv").read_text().startswith("320,")
 
 
 def test_wandb_runs_offline_without_a_key(tmp_path, tiny, monkeypatch):
@@ -37,7 +39,7 @@ def test_wandb_runs_offline_without_a_key(tmp_path, tiny, monkeypatch):
     assert main(["run", f"run_dir={run_dir}", *tiny, *overrides]) == 0
     names = {name for name, _ in logged}
     assert {"train/loss_actor", "charts/SPS", "eval/success", "explore/coverage"} <= names
-    assert ("eval/success", 1280) in logged
+    assert ("eval/success", 1280) in logged and ("distill/eval/success", 320) in logged
     (offline_run,) = (run_dir / "wandb").glob("offline-run-*")
     (records,) = offline_run.glob("run-*.wandb")  # what `wandb sync` uploads
     head = records.read_bytes()[:20_000]  # the run record comes first
@@ -46,6 +48,7 @@ def test_wandb_runs_offline_without_a_key(tmp_path, tiny, monkeypatch):
     assert images == {
         *("exploration", "goal_space", "learning_curve", "trajectories"),
         "trajectories_waypoints",
+        *("distill_curve", "trajectories_distilled"),  # dots, mse: `agrl run` distils
     }
 
 

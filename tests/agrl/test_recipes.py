@@ -27,6 +27,18 @@ def test_every_configuration_of_every_recipe_composes(recipe):
             assert cfg.recipe == recipe and cfg.label and cfg.threads == 1
 
 
+@pytest.mark.parametrize("recipe", ["rewards", "mobile_continuous_vs_discrete", "waypoints"])
+def test_the_dots_recipes_keep_the_settings_they_were_measured_with(recipe):
+    agrl_conf = ["hydra.searchpath=[pkg://agrl.conf]"]
+    with initialize_config_dir(str(RECIPES_DIR), version_base=None):
+        for reward in ("mse", "log", "exp") if recipe == "rewards" else (None,):
+            cfg = compose(recipe, [*agrl_conf, *([f"reward={reward}"] if reward else [])])
+            # not the mse reward's recipe of agrl/conf/tuning_reward/diffdrive_dots_vae_mse.yaml
+            assert cfg.env.robot_frame_scale == 100.0 and cfg.learn.her_ratio == 0.8
+            assert list(cfg.run_stages) == ["explore", "discover", "learn"]
+            assert cfg.reward == (reward or ("exp" if recipe == "waypoints" else "mse"))
+
+
 def test_a_recipe_runs_its_configurations_in_parallel_and_reports(tmp_path: Path, tiny):
     sweep_dir = tmp_path / "sweep"
     args = ["recipe", "mobile_continuous_vs_discrete", f"hydra.sweep.dir={sweep_dir}"]

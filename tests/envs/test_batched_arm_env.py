@@ -44,6 +44,7 @@ def test_specs_and_config():
     # Besides the stages' own keys, the Hydra config holds exactly the constructor's keyword
     # options, with their defaults.
     cfg = yaml.safe_load(CONFIG.read_text())
+    cfg.pop("defaults")  # Hydra's: the arm's default reward, not a key
     cfg = {k: v for k, v in cfg.items() if k not in STAGE_KEYS or k == "name"}
     params = inspect.signature(BatchedArmEnv.__init__).parameters
     defaults = {k: p.default for k, p in params.items() if k not in ("self", "num_envs", "device")}

@@ -1,0 +1,3 @@
+# @package _global_
+# The original code's bounded reward: exp(-||s - mu_s(z)|| / reward_sigma2) (goal-feature units).
+reward: exp
