@@ -344,8 +344,11 @@ def run_distill(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) ->
         row.update({"distill/loss": float(loss.detach()), **result.as_metrics()})
         rows.append(row)
         # under distill/ in the streams: eval/... there is the learned policy's, by env steps
-        streamed = {k if k.startswith("distill/") else f"distill/{k}": v for k, v in row.items()}
-        del streamed["distill/labels"]  # the step
+        streamed = {
+            k if k.startswith("distill/") else f"distill/{k}": v
+            for k, v in row.items()
+            if k != "labels"  # the step
+        }
         log_metrics(logger, streamed, step=len(labels))
         write_csv(run_dir / DISTILL_CSV, COLUMNS, [[r[k] for k in COLUMNS] for r in rows])
         bar.set_postfix(success=f"{result.success:.2f}", loss=f"{row['distill/loss']:.3f}")
