@@ -123,6 +123,9 @@ class TD3Update:
         self.actor_optimizer = torch.optim.Adam(
             self.loss.actor_network_params.values(True, True), lr=actor_lr, fused=True
         )
+        # Detached views of the first critic's parameters: they share storage with the
+        # trained ones, so they follow every optimiser step without being rebuilt per call.
+        self._first_critic_params = self.loss.qvalue_network_params[0].detach()
         self.policy_delay = policy_delay
         self.num_updates = 0
 
@@ -158,12 +161,12 @@ class TD3Update:
 
         The value of ``TD3Loss.actor_loss``, which also evaluates the second critic (and, with
         ``deactivate_vmap``, backpropagates zeros through it) although only the first counts.
+        The actor runs on its own parameters, which are TD3Loss's ``actor_network_params``
+        themselves, so they need no swapping in.
         """
         loss = self.loss
-        actor_input = batch.select(*loss.actor_network.in_keys, strict=False)
-        with loss.actor_network_params.to_module(loss.actor_network):
-            actor_output = loss.actor_network(actor_input)
-        with loss.qvalue_network_params[0].detach().to_module(loss.qvalue_network):
+        actor_output = loss.actor_network(batch.select(*loss.actor_network.in_keys, strict=False))
+        with self._first_critic_params.to_module(loss.qvalue_network):
             q_value = loss.qvalue_network(actor_output).get(loss.tensor_keys.state_action_value)
         return -q_value.mean()
 
