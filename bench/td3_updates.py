@@ -8,11 +8,17 @@ observation 4 + goal 2, action 2), optimiser (fused Adam) and replay batch:
   backward of both losses per optimiser, vmapped critics), for reference;
 - ``bare PyTorch``: Fujimoto's TD3 update written out by hand, the baseline.
 
+The critic steps alone (``TD3Update.critic_step``, i.e. ``TD3Loss.value_loss`` + backward +
+Adam, and bare PyTorch's) are timed in the same repetitions. They bound what any update
+built on ``TD3Loss.value_loss`` can reach: bare's time plus the extra time of that critic
+step, against bare's time. At batch 2 the arithmetic is negligible, so the rates there are
+each updater's fixed per-call cost.
+
 Repetitions of each are interleaved (the order rotates) so load from other processes
 hits all three alike; the rates are medians over repetitions and the ratio range is over
 repetitions. The batch holds everything a collector + GoalTransform replay sample holds.
 
-Usage: ``python bench/td3_updates.py [--batch-sizes 256 1024] [--reps 7] [--threads 1]``
+Usage: ``python bench/td3_updates.py [--batch-sizes 2 256 1024] [--reps 7] [--threads 1]``
 """
 
 from __future__ import annotations
@@ -34,6 +40,7 @@ from agrl.modules import TD3Update, make_td3_actor_critic
 
 OBS_DIM, GOAL_DIM, ACTION_DIM = 4, 2, 2
 GAMMA, TAU, POLICY_NOISE, NOISE_CLIP, POLICY_DELAY, LR = 0.99, 0.005, 0.2, 0.5, 2, 1e-3
+CRITIC_STEP, BARE_CRITIC_STEP = "TD3Update.critic_step", "BareTD3.critic_step"
 
 
 def replay_batch(n: int, device: torch.device) -> TensorDict:
@@ -76,6 +83,21 @@ class BareTD3:
 
     def __call__(self, batch: TensorDict) -> None:
         self.num_updates += 1
+        self.critic_step(batch)
+        if self.num_updates % POLICY_DELAY == 0:
+            obs, goal = batch["observation"], batch["goal"]
+            actor_loss = -self.critics[0](obs, goal, self.actor(obs, goal)).mean()
+            self.actor_optimizer.zero_grad(set_to_none=True)
+            actor_loss.backward()
+            self.actor_optimizer.step()
+            for net, target_net in (
+                (self.critics, self.critics_target),
+                (self.actor, self.actor_target),
+            ):
+                torch._foreach_lerp_(list(target_net.parameters()), list(net.parameters()), TAU)
+
+    def critic_step(self, batch: TensorDict) -> None:
+        """The twin critics' step: smoothed target, both regressions, one Adam step."""
         obs, goal, action = batch["observation"], batch["goal"], batch["action"]
         next_obs, next_goal = batch["next", "observation"], batch["next", "goal"]
         not_done = (~batch["next", "terminated"]).float()
@@ -88,16 +110,6 @@ class BareTD3:
         self.critic_optimizer.zero_grad(set_to_none=True)
         loss.backward()
         self.critic_optimizer.step()
-        if self.num_updates % POLICY_DELAY == 0:
-            actor_loss = -self.critics[0](obs, goal, self.actor(obs, goal)).mean()
-            self.actor_optimizer.zero_grad(set_to_none=True)
-            actor_loss.backward()
-            self.actor_optimizer.step()
-            for net, target_net in (
-                (self.critics, self.critics_target),
-                (self.actor, self.actor_target),
-            ):
-                torch._foreach_lerp_(list(target_net.parameters()), list(net.parameters()), TAU)
 
 
 class NaiveTD3Loss:
@@ -153,7 +165,7 @@ def rates(
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--batch-sizes", type=int, nargs="+", default=[256, 1024])
+    parser.add_argument("--batch-sizes", type=int, nargs="+", default=[2, 256, 1024])
     parser.add_argument("--reps", type=int, default=7)
     parser.add_argument("--seconds-per-rep", type=float, default=0.5)
     parser.add_argument(
@@ -172,25 +184,44 @@ def main() -> None:
     )
     for batch_size in args.batch_sizes:
         actor, critic = make_td3_actor_critic(OBS_DIM, GOAL_DIM, spec, device=device)
+        update = TD3Update(actor, critic, spec, gamma=GAMMA, tau=TAU, actor_lr=LR)
+        bare_update = BareTD3(copy.deepcopy(actor.module), copy.deepcopy(critic.module))
         updaters = {
-            "TD3Update": TD3Update(actor, critic, spec, gamma=GAMMA, tau=TAU, actor_lr=LR),
+            "TD3Update": update,
             "naive TD3Loss": NaiveTD3Loss(copy.deepcopy(actor), copy.deepcopy(critic), spec),
-            "bare PyTorch": BareTD3(copy.deepcopy(actor.module), copy.deepcopy(critic.module)),
+            "bare PyTorch": bare_update,
+            CRITIC_STEP: update.critic_step,
+            BARE_CRITIC_STEP: bare_update.critic_step,
         }
         batch = replay_batch(batch_size, device)
         # Size each repetition from a quick probe of the slowest updater.
         probe = rates(updaters, batch, reps=1, updates=5, sync=sync)
         updates = max(5, int(args.seconds_per_rep * min(min(r) for r in probe.values())))
         result = rates(updaters, batch, args.reps, updates, sync)
+        critic_step, bare_critic_step = result.pop(CRITIC_STEP), result.pop(BARE_CRITIC_STEP)
         bare = result["bare PyTorch"]
         print(f"batch {batch_size} ({args.reps} x {updates} updates each):")
         for name, values in result.items():
-            ratio = [ours / base for ours, base in zip(values, bare)]
             print(
                 f"  {name:14s} {statistics.median(values):7.1f} updates/s   "
-                f"ratio to bare {statistics.median(ratio):.2f} "
-                f"(reps {min(ratio):.2f}-{max(ratio):.2f})"
+                f"ratio to bare {ratio_range([v / b for v, b in zip(values, bare)])}"
             )
+        # An update whose critic step is TD3Loss's, doing everything else as fast as bare
+        # PyTorch does it, spends bare's time plus the difference of the two critic steps.
+        bound = [
+            (1 / b) / (1 / b + 1 / ours - 1 / base)
+            for b, ours, base in zip(bare, critic_step, bare_critic_step)
+        ]
+        print(
+            f"  critic step alone: TD3Loss.value_loss {1e3 / statistics.median(critic_step):.2f} "
+            f"ms, bare {1e3 / statistics.median(bare_critic_step):.2f} ms; so any update on "
+            f"TD3Loss.value_loss reaches at most {ratio_range(bound)} of bare"
+        )
+
+
+def ratio_range(ratios: list[float]) -> str:
+    """Median and range over repetitions."""
+    return f"{statistics.median(ratios):.2f} (reps {min(ratios):.2f}-{max(ratios):.2f})"
 
 
 if __name__ == "__main__":

@@ -141,11 +141,8 @@ class TD3Update:
             Detached scalars: ``"loss_qvalue"``, ``"q_value"`` (mean predicted Q), and
             ``"loss_actor"`` on actor steps.
         """
-        loss_qvalue, info = self.loss.value_loss(batch)
-        loss_qvalue.backward()
-        self.critic_optimizer.step()
-        self.critic_optimizer.zero_grad(set_to_none=True)
-        metrics = {"loss_qvalue": loss_qvalue.detach(), "q_value": info["pred_value"].mean()}
+        loss_qvalue, q_value = self.critic_step(batch)
+        metrics = {"loss_qvalue": loss_qvalue, "q_value": q_value}
         self.num_updates += 1
         if self.num_updates % self.policy_delay == 0:
             loss_actor = self.actor_loss(batch)
@@ -155,6 +152,18 @@ class TD3Update:
             self.target_update.step()
             metrics["loss_actor"] = loss_actor.detach()
         return TensorDict(metrics)
+
+    def critic_step(self, batch: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor]:
+        """One Adam step of the twin critics on ``TD3Loss.value_loss`` (no actor step).
+
+        Returns:
+            The detached critic loss and mean predicted Q value.
+        """
+        loss_qvalue, info = self.loss.value_loss(batch)
+        loss_qvalue.backward()
+        self.critic_optimizer.step()
+        self.critic_optimizer.zero_grad(set_to_none=True)
+        return loss_qvalue.detach(), info["pred_value"].mean()
 
     def actor_loss(self, batch: TensorDictBase) -> torch.Tensor:
         """TD3's actor loss ``-mean Q1(s, pi(s))``, through the first critic only.

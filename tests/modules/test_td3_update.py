@@ -101,6 +101,21 @@ def test_actor_loss_equals_td3loss_and_trains_the_actor_only(deactivate_vmap):
     assert all(p.grad is None for p in update.loss.qvalue_network_params.values(True, True))
 
 
+def test_critic_step_trains_the_critics_only_and_the_actor_loss_follows_them():
+    update = make_update()
+    loss = update.loss
+    batch = replay_batch()
+    actor, critic = flat(loss.actor_network_params), flat(loss.qvalue_network_params)
+    for _ in range(3):
+        loss_qvalue, q_value = update.critic_step(batch)
+    assert loss_qvalue.shape == q_value.shape == () and not loss_qvalue.requires_grad
+    assert update.num_updates == 0  # the policy delay counts whole updates only
+    assert torch.equal(flat(loss.actor_network_params), actor)
+    assert not torch.equal(flat(loss.qvalue_network_params), critic)
+    # The actor loss reads the critic as trained now, not as it was when the update was built.
+    torch.testing.assert_close(update.actor_loss(batch), loss.actor_loss(batch)[0])
+
+
 def test_metrics_are_detached_scalars():
     update = make_update(policy_delay=1)
     metrics = update(replay_batch())
