@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import torch
 from tensordict import TensorDictBase
+from tensordict.utils import NestedKey
 from torchrl.envs import ObservationNorm, TransformedEnv
 
 from agrl.modules import GoalTransform, RobotFrameGoal
@@ -32,6 +33,14 @@ class GoalRelabeler:
         self.goal = next(t for t in transforms if isinstance(t, GoalTransform))
         self.policy_goal = next(t for t in transforms if isinstance(t, ObservationNorm))
         self.robot_frame = next((t for t in transforms if isinstance(t, RobotFrameGoal)), None)
+
+    @property
+    def keys(self) -> list[NestedKey]:
+        """The entries of a transition that relabelling reads or rewrites."""
+        keys = ["goal", "goal_state", self.policy_goal.out_keys[0]]
+        if self.robot_frame is not None:
+            keys += ["observation", self.robot_frame.pose_key]
+        return [*keys, *(("next", key) for key in keys), ("next", "achieved_goal")]
 
     @torch.no_grad()
     def write_goal(

@@ -31,6 +31,7 @@ from typing import Any
 import matplotlib.pyplot as plt
 import torch
 from omegaconf import DictConfig, OmegaConf
+from tensordict.utils import NestedKey
 from torchrl.collectors import Collector
 from torchrl.data import HERReplayBuffer, LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs import InitTracker
@@ -171,12 +172,18 @@ def start_states(
     base.set_start_states(states[valid])
 
 
-def _make_buffer(cfg: DictConfig, env: Any) -> TensorDictReplayBuffer:
-    """The replay buffer; with ``learn.her``, TorchRL's HER buffer relabelling goal features."""
+def _make_buffer(
+    cfg: DictConfig, env: Any, loss_keys: list[NestedKey]
+) -> tuple[TensorDictReplayBuffer, list[NestedKey]]:
+    """The replay buffer (with ``learn.her``, TorchRL's HER buffer relabelling goal features)
+    and the entries it stores of each transition: the TD3 loss's inputs and what relabelling
+    reads and rewrites. The rest of a collected batch (truncation flags, step counts,
+    trajectory ids, ...) is never read, and every stored entry costs time at each sample."""
     learn = cfg.learn
     storage = LazyTensorStorage(learn.buffer_size, device=cfg.device)
     if not learn.her:
-        return TensorDictReplayBuffer(storage=storage, batch_size=learn.batch_size)
+        buffer = TensorDictReplayBuffer(storage=storage, batch_size=learn.batch_size)
+        return buffer, loss_keys
     if learn.buffer_size < learn.env_steps:
         # TorchRL 0.15's HERReplayBuffer fails ("Boolean value of Tensor ... is ambiguous")
         # on its first sample after the storage wraps around: refuse before hours of training.
@@ -184,9 +191,10 @@ def _make_buffer(cfg: DictConfig, env: Any) -> TensorDictReplayBuffer:
             f"learn.her=true needs learn.buffer_size >= learn.env_steps "
             f"({learn.buffer_size} < {learn.env_steps}): HERReplayBuffer cannot wrap around"
         )
+    relabeler = GoalRelabeler(env)
     # Each robot's episode is one contiguous block: batches are extended robot-major.
-    return HERReplayBuffer(
-        GoalRelabeler(env),
+    buffer = HERReplayBuffer(
+        relabeler,
         her_ratio=learn.her_ratio,
         strategy=learn.her_strategy,
         goal_key="goal_state",
@@ -194,6 +202,7 @@ def _make_buffer(cfg: DictConfig, env: Any) -> TensorDictReplayBuffer:
         storage=storage,
         batch_size=learn.batch_size,
     )
+    return buffer, list(dict.fromkeys([*loss_keys, *relabeler.keys]))
 
 
 def _mean_losses(losses: list) -> dict[str, float]:
@@ -302,7 +311,7 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
         critic_lr=learn.critic_lr,
         loss_function=learn.loss_function,
     )
-    buffer = _make_buffer(cfg, env)
+    buffer, stored_keys = _make_buffer(cfg, env, update.loss.in_keys)
     guide = _guide(cfg, env, policy, archive)
     # One episode per robot per batch, every batch starting with a reset of all robots: the
     # batch boundaries are then exact checkpoint points.
@@ -389,7 +398,7 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
     tic = time.perf_counter()
     for batch in collector:
         progress.frames += batch.numel()
-        buffer.extend(batch.reshape(-1))
+        buffer.extend(batch.select(*stored_keys).reshape(-1))
         policy[-1].step(batch.numel())
         train = {"train/reward": float(batch["next", "reward"].mean())}
         if progress.frames > learn.warmup_frames:

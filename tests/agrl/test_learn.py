@@ -143,7 +143,11 @@ def test_her_relabelling_rederives_every_goal_input(room_run, open_room, compose
         storage=LazyTensorStorage(1000),
         batch_size=64,
     )
-    buffer.extend(env.rollout(30, break_when_any_done=False).reshape(-1))
+    episodes = env.rollout(30, break_when_any_done=False).reshape(-1)
+    # The relabeller's declared keys, with the episode ends and the reward HER reads and
+    # rewrites, are all it needs stored.
+    her_keys = [("next", "done"), ("next", "terminated"), ("next", "reward")]
+    buffer.extend(episodes.select(*relabel.keys, *her_keys))
     batch = buffer.sample()
     model = relabel.goal.goal_model
     decoded, _ = model.decode(batch["goal"])
@@ -168,6 +172,11 @@ def test_learning_with_her_runs_and_checkpoints(room_run, open_room, compose_con
     )
     result = run_learn(cfg, run_dir)
     assert result.env_steps == 2880 and (run_dir / "checkpoints" / "last" / "state.pt").is_file()
+    storage = run_dir / "checkpoints" / "last" / "replay_buffer" / "storage"
+    stored = {str(p.relative_to(storage).with_suffix("")) for p in storage.rglob("*.memmap")}
+    assert {"observation", "action", "policy_goal", "goal_state", "next/reward"} <= stored
+    # Only what TD3 and the relabelling read is kept of the collected transitions.
+    assert not stored & {"truncated", "step_count", "next/truncated", "collector/traj_ids"}
 
 
 def test_her_with_a_buffer_that_would_wrap_is_refused(
