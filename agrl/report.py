@@ -6,10 +6,15 @@ median over replicates with the 25-75th percentile band):
 
 - ``learning_curves.png``: success, median final distance and sum of squared errors against
   env steps, one line and band per configuration;
-- ``final_performance.csv``: per configuration and metric, n, median, IQR and a bootstrap
-  95% confidence interval of the mean of the final evaluation;
-- ``mann_whitney.csv``: two-sided Mann-Whitney U tests between every pair of configurations
-  on final success and sum of squared errors;
+- ``final_performance.csv``: per configuration and metric, n, median, IQR, range and, from
+  :data:`MIN_BOOTSTRAP_RUNS` seeds on, a percentile bootstrap 95% confidence interval of the
+  mean of the final evaluation (with fewer seeds a bootstrap interval is too unreliable to
+  print, and the range is the interval the report gives);
+- ``mann_whitney.csv`` and ``mann_whitney.json``: two-sided Mann-Whitney U tests between every
+  pair of configurations on final success and sum of squared errors, each with its raw
+  p-value and its Benjamini-Hochberg adjusted one; the adjustment's family is every test of
+  the report (all metrics, all pairs), and "significant" always means an adjusted p-value
+  below :data:`SIGNIFICANCE_LEVEL`;
 - ``exploration.csv`` (when runs have ``coverage.csv`` or ``discover.json``): final coverage,
   archive cells and goal-model feasibility per configuration, and ``figures/`` with one
   seed's ``exploration.png`` and ``goal_space.png`` per configuration;
@@ -46,7 +51,7 @@ import numpy as np  # noqa: E402
 import yaml  # noqa: E402
 from omegaconf import OmegaConf  # noqa: E402
 from omegaconf.errors import OmegaConfBaseException  # noqa: E402
-from scipy.stats import mannwhitneyu  # noqa: E402
+from scipy.stats import bootstrap, false_discovery_control, mannwhitneyu  # noqa: E402
 
 from agrl.artifacts import read_csv, write_csv, write_json, write_text  # noqa: E402
 from agrl.envs.plotting import save_figure  # noqa: E402
@@ -96,6 +101,13 @@ METRIC_TITLES = {
     "waypoints_success": "success following waypoints",
 }
 MIN_TEST_RUNS = 3  # below this a Mann-Whitney p-value says nothing
+SIGNIFICANCE_LEVEL = 0.05  # a difference is significant below this adjusted p-value
+# The false discovery rate is controlled over every test of one report: a reader scans the
+# whole table for significant differences, so the share of false ones among all the report
+# calls significant is what needs bounding, whatever the number of metrics tested.
+FDR_FAMILY = "all Mann-Whitney U tests of this report (every tested metric, every pair)"
+MIN_BOOTSTRAP_RUNS = 5  # below this the report gives the range, not a bootstrap interval
+BOOTSTRAP_METHOD = "percentile"  # scipy.stats.bootstrap's method
 BOOTSTRAP_RESAMPLES = 10_000
 BOOTSTRAP_SEED = 0
 RUN_FIGURES = ("exploration.png", "goal_space.png")
@@ -172,9 +184,14 @@ class Curve:
 class FinalStats:
     """Final performance of one configuration on one metric (over its runs' values).
 
+    Median, quartiles, mean, minimum and maximum are NaN when no run has the metric.
+
     Attributes:
-        ci95_low, ci95_high: percentile bootstrap 95% confidence interval of the mean
-            (:data:`BOOTSTRAP_RESAMPLES` resamples, seed :data:`BOOTSTRAP_SEED`).
+        minimum, maximum: the range of the values, the interval the report gives below
+            :data:`MIN_BOOTSTRAP_RUNS` runs.
+        ci95_low, ci95_high: 95% confidence interval of the mean from
+            :func:`bootstrap_mean_ci`; ``None`` below :data:`MIN_BOOTSTRAP_RUNS` runs,
+            where a bootstrap of so few values mostly reproduces their range.
     """
 
     configuration: str
@@ -184,16 +201,29 @@ class FinalStats:
     q25: float
     q75: float
     mean: float
-    ci95_low: float
-    ci95_high: float
+    minimum: float
+    maximum: float
+    ci95_low: float | None
+    ci95_high: float | None
+
+    @property
+    def has_ci(self) -> bool:
+        """Whether the bootstrap interval was computed (at least :data:`MIN_BOOTSTRAP_RUNS`)."""
+        return self.ci95_low is not None and self.ci95_high is not None
 
 
 @dataclass(frozen=True)
 class MannWhitney:
     """Two-sided Mann-Whitney U test of ``configuration_a`` against ``configuration_b``.
 
-    ``u`` is the statistic of the first sample (scipy's); ``u`` and ``p_value`` are ``None``
-    and ``note`` says "n too small" when a side has fewer than :data:`MIN_TEST_RUNS` runs.
+    ``u`` is the statistic of the first sample (scipy's); ``u``, ``p_value`` and
+    ``p_adjusted`` are ``None`` and ``note`` says "n too small" when a side has fewer than
+    :data:`MIN_TEST_RUNS` runs.
+
+    Attributes:
+        p_value: the test's own (raw) p-value.
+        p_adjusted: the Benjamini-Hochberg adjusted p-value over the report's family of
+            tests (:func:`adjust_p_values`); ``None`` until adjusted.
     """
 
     metric: str
@@ -204,6 +234,12 @@ class MannWhitney:
     u: float | None
     p_value: float | None
     note: str
+    p_adjusted: float | None = None
+
+    @property
+    def significant(self) -> bool:
+        """Whether the adjusted p-value is below :data:`SIGNIFICANCE_LEVEL`."""
+        return self.p_adjusted is not None and self.p_adjusted < SIGNIFICANCE_LEVEL
 
 
 @dataclass(frozen=True)
@@ -248,7 +284,7 @@ class Report:
         configurations: the configurations, by label.
         curves: ``(label, metric)`` -> the configuration's learning curve of that metric.
         final: final performance, per configuration and metric.
-        tests: pairwise Mann-Whitney U tests.
+        tests: pairwise Mann-Whitney U tests, their p-values adjusted over all of them.
         exploration: exploration summaries (empty when no run has exploration outputs).
         skipped: run directories left out (no ``metrics.csv``).
         files: every file written.
@@ -559,15 +595,39 @@ def bootstrap_mean_ci(
     seed: int = BOOTSTRAP_SEED,
     level: float = 0.95,
 ) -> tuple[float, float]:
-    """Percentile bootstrap confidence interval of the mean of ``values`` (deterministic)."""
+    """Bootstrap confidence interval of the mean of ``values``, by ``scipy.stats.bootstrap``.
+
+    The interval is a percentile one (:data:`BOOTSTRAP_METHOD`): with the few seeds of a
+    report, BCa's jackknife estimate of the acceleration is itself noisy, and BCa has no
+    interval at all when the values are all equal (a success rate of 1.0 in every seed),
+    while the percentile interval is then that value. The resamples are drawn from a
+    generator seeded with ``seed``, so the same values always give the same interval.
+
+    Args:
+        values: the sample (e.g. one final value per seed).
+        resamples: number of bootstrap resamples.
+        seed: seed of the resampling generator.
+        level: confidence level.
+
+    Returns:
+        ``(low, high)``; ``(nan, nan)`` for no values and ``(v, v)`` for a single value ``v``
+        (every resample of one value is that value; scipy needs two).
+    """
     data = np.asarray(values, dtype=float)
     if data.size == 0:
         return math.nan, math.nan
-    rng = np.random.default_rng(seed)
-    means = data[rng.integers(0, data.size, size=(resamples, data.size))].mean(1)
-    tail = 100 * (1 - level) / 2
-    low, high = np.percentile(means, [tail, 100 - tail])
-    return float(low), float(high)
+    if data.size == 1:
+        return float(data[0]), float(data[0])
+    result = bootstrap(
+        (data,),
+        np.mean,
+        n_resamples=resamples,
+        confidence_level=level,
+        method=BOOTSTRAP_METHOD,
+        rng=np.random.default_rng(seed),
+    )
+    interval = result.confidence_interval
+    return float(interval.low), float(interval.high)
 
 
 def final_values(configuration: Configuration, metric: str) -> list[float]:
@@ -576,13 +636,18 @@ def final_values(configuration: Configuration, metric: str) -> list[float]:
 
 
 def final_stats(configuration: Configuration, metric: str) -> FinalStats:
-    """n, median, IQR and bootstrap CI of the mean of the final ``metric``."""
+    """n, median, IQR, mean, range and bootstrap CI of the mean of the final ``metric``.
+
+    The bootstrap interval needs at least :data:`MIN_BOOTSTRAP_RUNS` runs: below that a
+    resample of the few values can take only a handful of means, and the interval is little
+    more than the range, presented as if it were a confidence interval.
+    """
     values = np.array(final_values(configuration, metric))
     if values.size == 0:
         nan = math.nan
-        return FinalStats(configuration.label, metric, 0, nan, nan, nan, nan, nan, nan)
+        return FinalStats(configuration.label, metric, 0, nan, nan, nan, nan, nan, nan, None, None)
     q25, median, q75 = np.percentile(values, [25, 50, 75])
-    low, high = bootstrap_mean_ci(values)
+    low, high = bootstrap_mean_ci(values) if values.size >= MIN_BOOTSTRAP_RUNS else (None, None)
     return FinalStats(
         configuration.label,
         metric,
@@ -591,6 +656,8 @@ def final_stats(configuration: Configuration, metric: str) -> FinalStats:
         float(q25),
         float(q75),
         float(values.mean()),
+        float(values.min()),
+        float(values.max()),
         low,
         high,
     )
@@ -606,6 +673,27 @@ def mann_whitney(a: Configuration, b: Configuration, metric: str) -> MannWhitney
     return MannWhitney(
         metric, a.label, b.label, len(x), len(y), float(result.statistic), float(result.pvalue), ""
     )
+
+
+def adjust_p_values(tests: Sequence[MannWhitney]) -> tuple[MannWhitney, ...]:
+    """Benjamini-Hochberg adjusted p-values of ``tests``, taken as one family.
+
+    ``scipy.stats.false_discovery_control`` adjusts the p-values of all tests that have one
+    together (tests with "n too small" have none and are not in the family), so rejecting
+    where the adjusted p-value is below a level controls the expected share of false
+    discoveries among the rejections at that level. :func:`run_report` passes every test of
+    the report (:data:`FDR_FAMILY`).
+
+    Returns:
+        the tests in the same order, with ``p_adjusted`` set where ``p_value`` is.
+    """
+    tested = [i for i, test in enumerate(tests) if test.p_value is not None]
+    adjusted = list(tests)
+    if tested:
+        raw = np.array([tests[i].p_value for i in tested], dtype=float)
+        for i, p in zip(tested, false_discovery_control(raw, method="bh")):
+            adjusted[i] = dataclasses.replace(tests[i], p_adjusted=float(p))
+    return tuple(adjusted)
 
 
 def exploration_stats(configuration: Configuration) -> ExplorationStats:
@@ -626,6 +714,21 @@ def _fmt(value: float | None) -> str:
 
 def _cell(value: float | None) -> str | float:
     return "" if value is None or not math.isfinite(value) else value
+
+
+def _interval(s: FinalStats) -> str:
+    """The interval cell: the bootstrap CI, or the range (and n) below enough runs."""
+    if s.n == 0:
+        return "–"
+    if s.has_ci:
+        return f"CI [{_fmt(s.ci95_low)}, {_fmt(s.ci95_high)}]"
+    return f"range {_fmt(s.minimum)}–{_fmt(s.maximum)} (n={s.n})"
+
+
+def _significance(t: MannWhitney) -> str:
+    if t.p_adjusted is None:
+        return "–"
+    return "yes" if t.significant else "no"
 
 
 def _md_table(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
@@ -695,8 +798,11 @@ def _markdown(report: Report, figures: dict[str, dict[str, str]], n_runs: int) -
         "# agrl report",
         "",
         f"{n_runs} runs in {len(configurations)} configurations. Curves and tables are over "
-        "seeds: median and 25-75th percentiles (IQR); the 95% CI is a percentile bootstrap "
-        f"of the mean ({BOOTSTRAP_RESAMPLES} resamples, seed {BOOTSTRAP_SEED}).",
+        "seeds: median and 25-75th percentiles (IQR). With at least "
+        f"{MIN_BOOTSTRAP_RUNS} seeds the interval is a 95% confidence interval of the mean, "
+        f"a {BOOTSTRAP_METHOD} bootstrap (`scipy.stats.bootstrap`, {BOOTSTRAP_RESAMPLES} "
+        f"resamples, seed {BOOTSTRAP_SEED}); with fewer it is the range (min–max) of the "
+        "seeds' values, as a bootstrap of so few values is not a reliable interval.",
         "",
         "## Configurations",
         "",
@@ -733,7 +839,15 @@ def _markdown(report: Report, figures: dict[str, dict[str, str]], n_runs: int) -
             f"### {METRIC_TITLES[metric]} (`{metric}`)",
             "",
             _md_table(
-                ("configuration", "n", "median", "IQR (25th, 75th)", "mean", "95% CI of the mean"),
+                (
+                    "configuration",
+                    "n",
+                    "median",
+                    "IQR (25th, 75th)",
+                    "mean",
+                    f"95% CI of the mean (n ≥ {MIN_BOOTSTRAP_RUNS}) or range (n < "
+                    f"{MIN_BOOTSTRAP_RUNS})",
+                ),
                 (
                     (
                         s.configuration,
@@ -741,7 +855,7 @@ def _markdown(report: Report, figures: dict[str, dict[str, str]], n_runs: int) -
                         _fmt(s.median),
                         f"{_fmt(s.q25)}, {_fmt(s.q75)}",
                         _fmt(s.mean),
-                        f"[{_fmt(s.ci95_low)}, {_fmt(s.ci95_high)}]",
+                        _interval(s),
                     )
                     for s in rows
                 ),
@@ -750,9 +864,27 @@ def _markdown(report: Report, figures: dict[str, dict[str, str]], n_runs: int) -
         ]
     out += ["## Mann-Whitney U tests (two-sided, final values)", ""]
     if report.tests:
+        family = sum(t.p_adjusted is not None for t in report.tests)
         out += [
+            "The p-values are corrected for multiple comparisons with the Benjamini-Hochberg "
+            "procedure (`scipy.stats.false_discovery_control`), controlling the false "
+            f"discovery rate over one family: {FDR_FAMILY}, {family} tests here (tests with "
+            "too few runs have no p-value and are not in it). A difference is significant "
+            f"when its adjusted p-value is below {SIGNIFICANCE_LEVEL}; the raw p-value is "
+            "shown for reference only.",
+            "",
             _md_table(
-                ("metric", "configuration A", "configuration B", "n1", "n2", "U", "p-value"),
+                (
+                    "metric",
+                    "configuration A",
+                    "configuration B",
+                    "n1",
+                    "n2",
+                    "U",
+                    "raw p",
+                    "BH-adjusted p",
+                    f"significant (adjusted p < {SIGNIFICANCE_LEVEL})",
+                ),
                 (
                     (
                         t.metric,
@@ -762,6 +894,8 @@ def _markdown(report: Report, figures: dict[str, dict[str, str]], n_runs: int) -
                         t.n2,
                         _fmt(t.u),
                         t.note or _fmt(t.p_value),
+                        t.note or _fmt(t.p_adjusted),
+                        _significance(t),
                     )
                     for t in report.tests
                 ),
@@ -848,10 +982,12 @@ def run_report(
         for metric in metrics
     }
     final = tuple(final_stats(c, m) for c in configurations for m in metrics)
-    tests = tuple(
-        mann_whitney(a, b, metric)
-        for metric in (*TESTED_METRICS, *optional)
-        for a, b in itertools.combinations(configurations, 2)
+    tests = adjust_p_values(
+        [
+            mann_whitney(a, b, metric)
+            for metric in (*TESTED_METRICS, *optional)
+            for a, b in itertools.combinations(configurations, 2)
+        ]
     )
     has_exploration = any(run.exploration for run in runs)
     exploration = tuple(exploration_stats(c) for c in configurations) if has_exploration else ()
@@ -868,6 +1004,8 @@ def run_report(
                 "q25",
                 "q75",
                 "mean",
+                "min",
+                "max",
                 "ci95_low",
                 "ci95_high",
             ),
@@ -876,7 +1014,19 @@ def run_report(
                     s.configuration,
                     s.metric,
                     s.n,
-                    *(_cell(v) for v in (s.median, s.q25, s.q75, s.mean, s.ci95_low, s.ci95_high)),
+                    *(
+                        _cell(v)
+                        for v in (
+                            s.median,
+                            s.q25,
+                            s.q75,
+                            s.mean,
+                            s.minimum,
+                            s.maximum,
+                            s.ci95_low,
+                            s.ci95_high,
+                        )
+                    ),
                 )
                 for s in final
             ),
@@ -885,7 +1035,18 @@ def run_report(
     files.append(
         write_csv(
             out_dir / "mann_whitney.csv",
-            ("metric", "configuration_a", "configuration_b", "n1", "n2", "U", "p_value", "note"),
+            (
+                "metric",
+                "configuration_a",
+                "configuration_b",
+                "n1",
+                "n2",
+                "U",
+                "p_value",
+                "p_adjusted",
+                "significant",
+                "note",
+            ),
             (
                 (
                     t.metric,
@@ -895,10 +1056,32 @@ def run_report(
                     t.n2,
                     _cell(t.u),
                     _cell(t.p_value),
+                    _cell(t.p_adjusted),
+                    "" if t.p_adjusted is None else t.significant,
                     t.note,
                 )
                 for t in tests
             ),
+        )
+    )
+    files.append(
+        write_json(
+            out_dir / "mann_whitney.json",
+            {
+                "test": "two-sided Mann-Whitney U (scipy.stats.mannwhitneyu)",
+                "correction": "Benjamini-Hochberg (scipy.stats.false_discovery_control)",
+                "family": FDR_FAMILY,
+                "family_size": sum(t.p_adjusted is not None for t in tests),
+                "significance_level": SIGNIFICANCE_LEVEL,
+                "significant_uses": "p_adjusted",
+                "tests": [
+                    {
+                        **dataclasses.asdict(t),
+                        "significant": None if t.p_adjusted is None else t.significant,
+                    }
+                    for t in tests
+                ],
+            },
         )
     )
     if exploration:

@@ -10,7 +10,9 @@ from omegaconf import OmegaConf
 
 from agrl.report import (
     BAD_INPUT,
+    MannWhitney,
     ReportError,
+    adjust_p_values,
     bootstrap_mean_ci,
     find_run_dirs,
     main_report,
@@ -26,6 +28,16 @@ HEADER = [
 SUCCESS = {"vae": [0.9, 0.8, 0.7], "vqvae": [0.2, 0.3, 0.1]}
 SSE = {"vae": [1.0, 2.0, 3.0], "vqvae": [10.0, 30.0, 20.0]}
 DISTANCE = {"vae": [5.0, 6.0, 7.0], "vqvae": [40.0, 50.0, 60.0]}
+# Five seeds of three configurations. On success, ae-vae has a raw p-value of 2/63 (U = 2)
+# that the adjustment over the report's six tests lifts above 0.05; the other two pairs are
+# fully separated (p = 2/252).
+SUCCESS_5 = {
+    "ae": [0.7, 0.77, 0.6, 0.76, 0.65],
+    "vae": [0.9, 0.85, 0.8, 0.95, 0.75],
+    "vqvae": [0.2, 0.3, 0.1, 0.25, 0.15],
+}
+SSE_5 = {"ae": [3.0, 6.0, 2.0, 8.0, 5.0], "vae": [1.0, 2.0, 3.0, 4.0, 5.0]}
+SSE_5["vqvae"] = [4.0, 7.0, 1.0, 6.0, 3.0]
 
 
 def write_run(
@@ -88,6 +100,28 @@ def two_configurations(root, seeds=(0, 1, 2)):
     return root
 
 
+def configurations(root, success, sse):
+    """One run per configuration and seed, final numbers from ``success`` and ``sse``."""
+    for space, values in success.items():
+        for seed, (value, error) in enumerate(zip(values, sse[space])):
+            final = {"success": value, "sum_sq_error": error, "final_distance_median": 1.0}
+            write_run(root / f"{space}_{seed}", seed, space, eval_json=final, exploration=False)
+    return root
+
+
+def scipy_percentile_ci(values, seed=0):
+    """scipy's percentile bootstrap CI of the mean with the report's settings."""
+    result = scipy.stats.bootstrap(
+        (np.asarray(values),),
+        np.mean,
+        n_resamples=10_000,
+        confidence_level=0.95,
+        method="percentile",
+        rng=np.random.default_rng(seed),
+    )
+    return result.confidence_interval.low, result.confidence_interval.high
+
+
 def stats(report, label, metric):
     (found,) = [s for s in report.final if s.configuration == label and s.metric == metric]
     return found
@@ -105,8 +139,9 @@ def test_grouping_statistics_tests_and_outputs(tmp_path):
     assert success.median == pytest.approx(0.8)
     assert (success.q25, success.q75) == (pytest.approx(0.75), pytest.approx(0.85))
     assert success.mean == pytest.approx(0.8)
-    assert success.ci95_low <= success.mean <= success.ci95_high
-    assert 0.7 - 1e-9 <= success.ci95_low < success.ci95_high <= 0.9 + 1e-9  # within the data
+    # Three seeds: the range, no bootstrap interval.
+    assert (success.minimum, success.maximum) == (pytest.approx(0.7), pytest.approx(0.9))
+    assert success.ci95_low is None and success.ci95_high is None
     assert stats(report, "goal_space.kind=vqvae", "sum_sq_error").median == pytest.approx(20.0)
     distance = stats(report, "goal_space.kind=vqvae", "final_distance_median")
     assert distance.median == pytest.approx(50.0)
@@ -118,6 +153,9 @@ def test_grouping_statistics_tests_and_outputs(tmp_path):
         assert test.u == pytest.approx(expected.statistic)
         assert test.p_value == pytest.approx(expected.pvalue)
     assert {t.metric for t in report.tests} == {"success", "sum_sq_error"}
+    # Both tests have p = 0.1, the smallest two-sided p-value of 3 against 3 runs.
+    assert [t.p_adjusted for t in report.tests] == [pytest.approx(0.1)] * 2
+    assert not any(t.significant for t in report.tests)
 
     (vae, _) = report.exploration
     assert vae.coverage == pytest.approx(0.51) and vae.cells == 101 and vae.feasibility == 0.9
@@ -130,6 +168,7 @@ def test_grouping_statistics_tests_and_outputs(tmp_path):
     )
     rows = list(csv.DictReader((out / "final_performance.csv").read_text().splitlines()))
     assert len(rows) == 6 and float(rows[0]["median"]) == pytest.approx(0.8)
+    assert (rows[0]["min"], rows[0]["max"], rows[0]["ci95_low"]) == ("0.7", "0.9", "")
     markdown = (out / "report.md").read_text()
     assert all(label in markdown for label in labels)
     assert "![learning curves](learning_curves.png)" in markdown
@@ -137,6 +176,7 @@ def test_grouping_statistics_tests_and_outputs(tmp_path):
     assert "n too small" not in markdown
     assert "figures/goal_space.kind_vqvae_exploration.png" in markdown
     assert "learn.env_steps" in markdown and "2000" in markdown
+    assert "| goal_space.kind=vae | 3 | 0.8 | 0.75, 0.85 | 0.8 | range 0.7–0.9 (n=3) |" in markdown
 
 
 def test_bootstrap_is_deterministic_and_contains_the_mean():
@@ -145,6 +185,121 @@ def test_bootstrap_is_deterministic_and_contains_the_mean():
     assert (low, high) == bootstrap_mean_ci(values)
     assert low < np.mean(values) < high
     assert bootstrap_mean_ci([2.0]) == (2.0, 2.0)
+    assert bootstrap_mean_ci([0.5] * 6) == (0.5, 0.5)  # BCa would have no interval here
+
+
+def test_bootstrap_is_scipys_percentile_interval_with_a_fixed_seed():
+    values = [0.1, 0.4, 0.35, 0.8, 0.55]
+    assert bootstrap_mean_ci(values) == scipy_percentile_ci(values)
+    assert bootstrap_mean_ci(values) == (pytest.approx(0.24), pytest.approx(0.65))
+    assert bootstrap_mean_ci(values, seed=1) == scipy_percentile_ci(values, seed=1)
+    # The seed is used (seven values: enough distinct resample means for it to show).
+    seven = [0.13, 0.41, 0.37, 0.82, 0.56, 0.29, 0.71]
+    assert bootstrap_mean_ci(seven, seed=1) == scipy_percentile_ci(seven, seed=1)
+    assert bootstrap_mean_ci(seven, seed=1) != bootstrap_mean_ci(seven)
+    bca = scipy.stats.bootstrap(
+        (np.asarray(values),), np.mean, n_resamples=10_000, rng=np.random.default_rng(0)
+    ).confidence_interval
+    assert bootstrap_mean_ci(values) != (bca.low, bca.high)
+
+
+def test_adjusted_p_values_are_scipys_false_discovery_control():
+    def test(p_value):
+        note = "" if p_value is not None else "n too small (< 3 runs a side)"
+        return MannWhitney("success", "a", "b", 5, 5, None, p_value, note)
+
+    raw = [0.04, None, 0.5, 0.9, 0.01]
+    adjusted = adjust_p_values([test(p) for p in raw])
+    assert [t.p_value for t in adjusted] == raw  # same order, raw p-values kept
+    expected = scipy.stats.false_discovery_control([0.04, 0.5, 0.9, 0.01], method="bh")
+    kept = [t.p_adjusted for t in adjusted if t.p_value is not None]
+    np.testing.assert_allclose(kept, expected)
+    # BH by hand: 0.04 * 4/2, 0.5 * 4/3, 0.9 * 4/4, 0.01 * 4/1.
+    assert [t.p_adjusted for t in adjusted] == [
+        pytest.approx(0.08),
+        None,
+        pytest.approx(2 / 3),
+        pytest.approx(0.9),
+        pytest.approx(0.04),
+    ]
+    assert [t.significant for t in adjusted] == [False, False, False, False, True]
+    assert adjust_p_values([test(None)])[0].p_adjusted is None
+    assert adjust_p_values([]) == ()
+
+
+def test_report_adjusts_over_all_its_tests_and_calls_significant_by_adjusted_p(tmp_path):
+    report = run_report([configurations(tmp_path / "runs", SUCCESS_5, SSE_5)], tmp_path / "out")
+    pairs = [("ae", "vae"), ("ae", "vqvae"), ("vae", "vqvae")]
+    raw = []
+    for data in (SUCCESS_5, SSE_5):
+        for a, b in pairs:
+            raw.append(scipy.stats.mannwhitneyu(data[a], data[b], alternative="two-sided").pvalue)
+    assert [t.p_value for t in report.tests] == pytest.approx(raw)
+    # One family: the six tests of both metrics together, not three per metric.
+    expected = scipy.stats.false_discovery_control(raw, method="bh")
+    np.testing.assert_allclose([t.p_adjusted for t in report.tests], expected)
+    ae_vae = report.tests[0]
+    assert (ae_vae.metric, ae_vae.configuration_a, ae_vae.configuration_b) == (
+        "success",
+        "goal_space.kind=ae",
+        "goal_space.kind=vae",
+    )
+    assert ae_vae.p_value == pytest.approx(2 / 63) and ae_vae.p_value < 0.05
+    assert ae_vae.p_adjusted == pytest.approx(2 / 63 * 6 / 3)  # rank 3 of 6
+    assert [t.significant for t in report.tests] == [False, True, True, False, False, False]
+
+    out = tmp_path / "out"
+    rows = list(csv.DictReader((out / "mann_whitney.csv").read_text().splitlines()))
+    assert [float(r["p_adjusted"]) for r in rows] == pytest.approx(list(expected))
+    assert [r["significant"] for r in rows] == ["False", "True", "True", "False", "False", "False"]
+    data = json.loads((out / "mann_whitney.json").read_text())
+    assert data["family_size"] == 6 and data["family"].startswith("all Mann-Whitney U tests")
+    assert data["tests"][0]["p_adjusted"] == pytest.approx(2 / 63 * 2)
+    assert data["tests"][0]["significant"] is False
+    markdown = (out / "report.md").read_text()
+    assert "Benjamini-Hochberg" in markdown and "6 tests here" in markdown
+    assert (
+        "| success | goal_space.kind=ae | goal_space.kind=vae | 5 | 5 | 2 | 0.03175 | 0.06349 "
+        "| no |" in markdown
+    )
+    assert (
+        "| success | goal_space.kind=ae | goal_space.kind=vqvae | 5 | 5 | 25 | 0.007937 | 0.02381 "
+        "| yes |" in markdown
+    )
+
+
+def test_fewer_than_five_seeds_give_the_range_five_the_bootstrap_interval(tmp_path):
+    success = {"ae": SUCCESS_5["ae"], "vae": SUCCESS_5["vae"][:4]}
+    sse = {"ae": SSE_5["ae"], "vae": SSE_5["vae"][:4]}
+    report = run_report([configurations(tmp_path / "runs", success, sse)], tmp_path / "out")
+    five = stats(report, "goal_space.kind=ae", "success")
+    assert five.n == 5 and five.has_ci
+    assert (five.ci95_low, five.ci95_high) == scipy_percentile_ci(SUCCESS_5["ae"])
+    assert (five.ci95_low, five.ci95_high) == (pytest.approx(0.64), pytest.approx(0.752))
+    assert (five.minimum, five.maximum) == (0.6, 0.77)
+    four = stats(report, "goal_space.kind=vae", "success")
+    assert four.n == 4 and not four.has_ci and four.ci95_low is None
+    assert (four.minimum, four.maximum) == (0.8, 0.95)
+
+    out = tmp_path / "out"
+    rows = {
+        (r["configuration"], r["metric"]): r
+        for r in csv.DictReader((out / "final_performance.csv").read_text().splitlines())
+    }
+    ae = rows[("goal_space.kind=ae", "success")]
+    assert (float(ae["ci95_low"]), float(ae["ci95_high"])) == (
+        pytest.approx(0.64),
+        pytest.approx(0.752),
+    )
+    vae = rows[("goal_space.kind=vae", "success")]
+    assert (vae["min"], vae["max"], vae["ci95_low"], vae["ci95_high"]) == ("0.8", "0.95", "", "")
+    markdown = (out / "report.md").read_text()
+    assert "95% CI of the mean (n ≥ 5) or range (n < 5)" in markdown
+    assert "| goal_space.kind=ae | 5 | 0.7 | 0.65, 0.76 | 0.696 | CI [0.64, 0.752] |" in markdown
+    assert (
+        "| goal_space.kind=vae | 4 | 0.875 | 0.8375, 0.9125 | 0.875 | range 0.8–0.95 (n=4) |"
+        in (markdown)
+    )
 
 
 def test_curves_median_band_and_mismatched_steps(tmp_path):
@@ -171,6 +326,7 @@ def test_curves_median_band_and_mismatched_steps(tmp_path):
 def test_two_seed_groups_are_n_too_small(tmp_path):
     report = run_report([two_configurations(tmp_path / "runs", seeds=(0, 1))], tmp_path / "o")
     assert report.tests and all(t.u is None and t.p_value is None for t in report.tests)
+    assert all(t.p_adjusted is None and not t.significant for t in report.tests)
     assert all(t.note.startswith("n too small") for t in report.tests)
     assert "n too small" in (tmp_path / "o/report.md").read_text()
 
