@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pickle
+import re
 from pathlib import Path
 
 import pytest
@@ -17,6 +18,7 @@ from agrl.modules import (
     VQVAELoss,
     build_goal_model,
     fit_goal_model,
+    goal_model_io,
     load_goal_model,
     save_goal_model,
 )
@@ -62,6 +64,7 @@ def test_file_holds_only_weights_only_data(tmp_path):
     assert payload["kind"] == "vae"
     assert payload["config"]["hidden_sizes"] == [16, 8]
     assert "normalizer.loc" in payload["state_dict"]
+    assert len(payload["sha256"]) == 64 and int(payload["sha256"], 16) >= 0
 
 
 def test_save_is_atomic_and_overwrites(tmp_path):
@@ -110,12 +113,63 @@ def test_corrupt_or_foreign_file_names_the_path(tmp_path, write, message):
     assert str(path) in str(info.value)
 
 
-def test_truncated_file_names_the_path(tmp_path):
+@pytest.mark.parametrize("keep", [0.1, 0.5, 0.99])
+def test_truncated_file_names_the_path(tmp_path, keep):
     path = save_goal_model(trained("vae"), tmp_path / "goal_model.pt")
-    path.write_bytes(path.read_bytes()[:200])
+    data = path.read_bytes()
+    path.write_bytes(data[: int(len(data) * keep)])
     with pytest.raises(ValueError, match="not a readable goal model file") as info:
         load_goal_model(path)
-    assert str(path) in str(info.value)
+    assert str(info.value).startswith(str(path)) and "\n" not in str(info.value)
+
+
+def _flip_weight_byte(path: Path, model) -> None:
+    """Changes one byte inside the stored bytes of ``model``'s largest tensor."""
+    state = model.state_dict()
+    name = max(state, key=lambda key: state[key].numel())
+    data = bytearray(path.read_bytes())
+    at = data.find(state[name].contiguous().numpy().tobytes())
+    assert at > 0, name
+    data[at + 5] ^= 0x01
+    path.write_bytes(bytes(data))
+
+
+@pytest.mark.parametrize("kind", ["vae", "vqvae"])
+def test_changed_weight_byte_is_a_checksum_error(tmp_path, kind):
+    model = trained(kind)
+    path = save_goal_model(model, tmp_path / "goal_model.pt")
+    size = path.stat().st_size
+    _flip_weight_byte(path, model)
+    assert path.stat().st_size == size
+    # torch itself reads the damaged weight without complaint ...
+    assert torch.load(path, weights_only=True)["kind"] == kind
+    # ... the checksum does not.
+    message = f"{path}: contents differ from the SHA-256 recorded at save time"
+    with pytest.raises(ValueError, match=f"^{re.escape(message)}") as info:
+        load_goal_model(path)
+    assert "\n" not in str(info.value)
+
+
+def test_edited_contents_without_a_new_checksum_are_refused(tmp_path):
+    path = save_goal_model(trained("vae"), tmp_path / "goal_model.pt")
+    payload = torch.load(path, weights_only=True)
+    payload["state_dict"]["normalizer.scale"] *= 2
+    torch.save(payload, path)
+    with pytest.raises(ValueError, match="differ from the SHA-256"):
+        load_goal_model(path)
+
+
+@pytest.mark.parametrize("kind", ["vae", "vqvae", "joint"])
+def test_files_without_a_checksum_still_load(tmp_path, kind):
+    model = trained(kind)
+    path = save_goal_model(model, tmp_path / "goal_model.pt")
+    payload = torch.load(path, weights_only=True)
+    del payload["sha256"]  # as written before files carried one
+    torch.save(payload, path)
+    with pytest.warns(UserWarning, match="saved without a checksum"):
+        again = load_goal_model(path)
+    for name, value in model.state_dict().items():
+        assert torch.equal(again.state_dict()[name], value), name
 
 
 @pytest.mark.parametrize(
@@ -131,6 +185,7 @@ def test_mismatched_contents_are_reported(tmp_path, edit, message):
     path = save_goal_model(trained("vae"), tmp_path / "goal_model.pt")
     payload = torch.load(path, weights_only=True)
     edit(payload)
+    payload["sha256"] = goal_model_io._content_sha256(payload)  # consistent, but wrong
     torch.save(payload, path)
     with pytest.raises(ValueError, match=message) as info:
         load_goal_model(path)
