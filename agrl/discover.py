@@ -33,6 +33,7 @@ from agrl.modules import (
     goal_model_metrics,
     save_goal_model,
 )
+from agrl.seeding import seed_torch, stream_generator
 
 GOAL_MODEL_FILE = "goal_model.pt"
 FIGURE = "goal_space.png"
@@ -41,9 +42,9 @@ HISTORY_CSV = "discover.csv"
 PRIOR_SAMPLES = 10_000
 
 
-def _generator(cfg: DictConfig, stream: int = 0) -> torch.Generator:
-    """A generator of the run's seed; ``stream`` separates independent uses."""
-    return torch.Generator(device=cfg.device).manual_seed(cfg.seed + stream)
+def _generator(cfg: DictConfig, consumer: str) -> torch.Generator:
+    """The generator of one of the stage's random streams (:mod:`agrl.seeding`)."""
+    return stream_generator(cfg.seed, "discover", consumer, cfg.device)
 
 
 def _traversal(model: GoalModel) -> tuple[torch.Tensor, str]:
@@ -104,7 +105,7 @@ def run_discover(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -
     if len(goals) == 0:
         raise ValueError(f"{run_dir / ARCHIVE_DIR} holds no states to fit a goal model on")
     space = plain(cfg.goal_space)
-    torch.manual_seed(cfg.seed)  # parameter initialisation
+    seed_torch(cfg.seed, "discover")  # parameter initialisation
     model, loss = build_goal_model(space, goal_dim=goals.shape[-1])
     model = model.to(cfg.device)
     train = space.get("train", {})
@@ -125,17 +126,19 @@ def run_discover(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -
         log_metrics(logger, terms, step=metrics.epoch)
 
     with bar:
-        fit_goal_model(model, loss, goals, **train, generator=_generator(cfg), callback=on_epoch)
+        fit_goal_model(
+            model, loss, goals, **train, generator=_generator(cfg, "fit"), callback=on_epoch
+        )
     model.eval()
     save_goal_model(model, run_dir / GOAL_MODEL_FILE)
     env = make_env(cfg.env, 1, cfg.device)
     metrics = goal_model_metrics(
-        model, env, goals, n_samples=PRIOR_SAMPLES, generator=_generator(cfg, 1)
+        model, env, goals, n_samples=PRIOR_SAMPLES, generator=_generator(cfg, "metrics")
     )
     quality = {f"discover/{k}": v for k, v in dataclasses.asdict(metrics).items()}
     log_metrics(logger, quality, step=len(history))
     with torch.no_grad():
-        decoded, _ = model.decode(model.sample_prior(2000, _generator(cfg, 2)))
+        decoded, _ = model.decode(model.sample_prior(2000, _generator(cfg, "figure")))
     write_csv(
         run_dir / HISTORY_CSV,
         ("epoch", "loss", *(history[0].terms if history else ())),

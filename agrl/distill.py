@@ -73,6 +73,7 @@ from agrl.modules import (
     make_td3_actor_critic,
 )
 from agrl.modules.actor_critic import single_action_spec
+from agrl.seeding import seed_torch, stream_generator, stream_seed
 
 STUDENT_FILE = "student.pt"
 DISTILL_CSV = "distill.csv"
@@ -301,8 +302,14 @@ def run_distill(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) ->
             f"distill.teacher={options.teacher!r}: expected one of {', '.join(TEACHER_CHOICES)}"
         )
     goal_model = load_goal_model(run_dir / GOAL_MODEL_FILE, device=cfg.device)
-    torch.manual_seed(cfg.seed)
-    env = make_goal_env(cfg, goal_model, options.num_envs, seed=cfg.seed)
+    seed_torch(cfg.seed, "distill")
+    env = make_goal_env(
+        cfg,
+        goal_model,
+        options.num_envs,
+        env_seed=stream_seed(cfg.seed, "distill", "env"),
+        goal_seed=stream_seed(cfg.seed, "distill", "goals"),
+    )
     archive = CellArchive.load(run_dir / ARCHIVE_DIR)
     start_states(cfg, archive, env, setting="distill.start")
     teacher = _teacher(cfg, run_dir, env, archive)
@@ -318,7 +325,7 @@ def run_distill(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) ->
         storage=LazyTensorStorage(options.iterations * options.num_envs * steps, device=cfg.device),
         batch_size=options.batch_size,
     )
-    policy = DAggerPolicy(student, teacher, torch.Generator().manual_seed(cfg.seed))
+    policy = DAggerPolicy(student, teacher, stream_generator(cfg.seed, "distill", "dagger"))
     evaluator = Evaluator(cfg, goal_model, archive.goals)
     teacher_result, _ = evaluator(teacher.act, 0)
     policy_result, _ = evaluator(teacher.actor, 0)

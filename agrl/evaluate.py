@@ -28,6 +28,7 @@ from agrl.modules import (
     WaypointGoals,
     reconstruction_distances,
 )
+from agrl.seeding import spawn_seeds
 
 POLICY_GOAL = "policy_goal"  # the goal code as the actor and critics see it
 
@@ -77,14 +78,16 @@ def make_goal_env(
     cfg: DictConfig,
     goal_model: GoalModel,
     num_envs: int,
-    seed: int,
+    env_seed: int,
+    goal_seed: int,
     waypoints: WaypointGoals | None = None,
 ) -> TransformedEnv:
     """The env of ``cfg`` with the goal transform of ``cfg.reward`` over ``goal_model`` (then
     ``waypoints``, when given, and, when ``env.robot_frame_goal``, the decoded goal in the
-    robot frame in the observation)."""
-    env = make_env(cfg.env, num_envs, cfg.device, seed=seed)
-    goals = GoalTransform(goal_model, cfg.reward, seed=seed, sigma2=cfg.reward_sigma2)
+    robot frame in the observation). ``env_seed`` seeds the env (start states, random
+    actions), ``goal_seed`` the goal transform's sampler: two independent streams."""
+    env = make_env(cfg.env, num_envs, cfg.device, seed=env_seed)
+    goals = GoalTransform(goal_model, cfg.reward, seed=goal_seed, sigma2=cfg.reward_sigma2)
     transforms = [goals, *([waypoints] if waypoints is not None else []), _policy_goal(goal_model)]
     if cfg.env.get("robot_frame_goal", False):
         # In the heading frame of envs that declare a pose with a heading (the mobile robot);
@@ -159,7 +162,10 @@ class Evaluator:
         self, cfg: DictConfig, goal_model: GoalModel, archive_goals: torch.Tensor | None = None
     ) -> None:
         learn = cfg.learn
-        self.env = make_goal_env(cfg, goal_model, learn.eval_targets, seed=learn.eval_seed)
+        # The targets come from eval_seed itself (the same for every run); the env and the goal
+        # sampler, unused with given codes from the fixed start, from streams spawned from it.
+        self.env_seeds = spawn_seeds(learn.eval_seed, 2)
+        self.env = make_goal_env(cfg, goal_model, learn.eval_targets, *self.env_seeds)
         generator = torch.Generator(device=self.env.device).manual_seed(learn.eval_seed)
         self.targets = self.base_env.sample_valid_goals(learn.eval_targets, generator)
         with torch.no_grad():
@@ -191,7 +197,7 @@ class Evaluator:
     ) -> None:
         follower = WaypointGoals(goal_model, options.reach_radius)
         self.waypoint_env = make_goal_env(
-            cfg, goal_model, len(self.targets), seed=cfg.learn.eval_seed, waypoints=follower
+            cfg, goal_model, len(self.targets), *self.env_seeds, waypoints=follower
         )
         planner = make_planner(options, archive_goals)
         starts = self.base_env.reset()["achieved_goal"]

@@ -12,7 +12,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib.pyplot as plt
-import torch
 from omegaconf import DictConfig
 from torchrl.record.loggers import Logger
 from tqdm import tqdm
@@ -29,6 +28,7 @@ from agrl.modules import (
     make_selector,
     measure_coverage,
 )
+from agrl.seeding import seed_torch, stream_generator, stream_seed
 
 ARCHIVE_DIR = "archive"
 COVERAGE_CSV = "coverage.csv"
@@ -57,7 +57,7 @@ def _go_explore(
         explore_steps=explore.explore_steps,
         total_frames=explore.env_steps,
         repeat_action_prob=explore.repeat_action_prob,
-        seed=cfg.seed,
+        seed=stream_seed(cfg.seed, "explore", "collector"),
     )
     rows = [(0, len(archive), measure_coverage(env, archive.goals).coverage)]
     with tqdm(
@@ -97,10 +97,11 @@ def run_explore(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) ->
     """Runs the exploration stage of ``cfg`` into ``run_dir`` (streams to ``logger``)."""
     start = time.perf_counter()
     explore = cfg.explore
-    env = make_env(cfg.env, explore.num_envs, cfg.device, seed=cfg.seed)
+    seed_torch(cfg.seed, "explore")
+    env = make_env(cfg.env, explore.num_envs, cfg.device)  # seeded by the collector
     rule = make_cell_rule(dict(explore.cell))
     if explore.kind == "uniform":
-        generator = torch.Generator(device=env.device).manual_seed(cfg.seed)
+        generator = stream_generator(cfg.seed, "explore", "uniform", env.device)
         archive = UniformStateSampler(env, rule).sample(explore.num_states, generator)
         rows = [(0, len(archive), measure_coverage(env, archive.goals).coverage)]
         title = "uniform sampling (AGRL-)"

@@ -61,6 +61,7 @@ from agrl.modules import (
     make_exploration_policy,
     make_td3_actor_critic,
 )
+from agrl.seeding import seed_torch, stream_seed
 
 CHECKPOINT_DIR = "checkpoints"
 ACTOR_FILE = "actor.pt"
@@ -132,7 +133,7 @@ def _guide(
         make_planner(options, archive.goals),
         options.reach_radius,
         cfg.learn.guide_fraction,
-        seed=cfg.seed,
+        seed=stream_seed(cfg.seed, "learn", "guide"),
     )
 
 
@@ -276,9 +277,14 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
     ``train/...``, ``eval/...`` and ``charts/SPS`` metrics to ``logger``)."""
     learn = cfg.learn
     goal_model = load_goal_model(run_dir / GOAL_MODEL_FILE, device=cfg.device)
-    torch.manual_seed(cfg.seed)
-
-    env = make_goal_env(cfg, goal_model, learn.num_envs, seed=cfg.seed)
+    seed_torch(cfg.seed, "learn")
+    env = make_goal_env(
+        cfg,
+        goal_model,
+        learn.num_envs,
+        env_seed=stream_seed(cfg.seed, "learn", "env"),
+        goal_seed=stream_seed(cfg.seed, "learn", "goals"),
+    )
     archive = _archive(cfg, run_dir)
     start_states(cfg, archive, env)
     observation_dim = env.observation_spec["observation"].shape[-1]

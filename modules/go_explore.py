@@ -25,6 +25,7 @@ from collections import OrderedDict
 from collections.abc import Iterator
 from typing import Any
 
+import numpy as np
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModule
@@ -48,7 +49,8 @@ class GoExploreCollector(BaseCollector):
             so the budget is never exceeded.
         repeat_action_prob: probability of repeating the previous action at each step.
         goal_key: where the env writes goal features.
-        seed: seed of the collector's generator (selection and actions).
+        seed: seed of the collector's generator (selection and actions) and of the env, each
+            given its own stream spawned from it.
     """
 
     trajs_per_batch = None
@@ -159,9 +161,11 @@ class GoExploreCollector(BaseCollector):
             yield batch
 
     def set_seed(self, seed: int, static_seed: bool = False) -> int:
-        """Seeds the collector's generator (selection, actions) and the env."""
-        self.generator.manual_seed(seed)
-        return self.env.set_seed(seed, static_seed=static_seed)
+        """Seeds the collector's generator (selection, actions) and the env with two
+        independent streams spawned from ``seed`` (one seed for both would correlate them)."""
+        collector_seed, env_seed = np.random.SeedSequence(seed).generate_state(2, np.uint64) >> 1
+        self.generator.manual_seed(int(collector_seed))
+        return self.env.set_seed(int(env_seed), static_seed=static_seed)
 
     def state_dict(self) -> OrderedDict:
         """Counters, generator and archive: enough to resume the exploration exactly."""

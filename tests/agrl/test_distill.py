@@ -48,7 +48,7 @@ def learned_room(room_run, open_room, compose_config, tmp_path_factory):
 
 def _env_and_teacher(cfg, run_dir):
     goal_model = load_goal_model(run_dir / "goal_model.pt")
-    env = make_goal_env(cfg, goal_model, 8, seed=0)
+    env = make_goal_env(cfg, goal_model, 8, env_seed=0, goal_seed=1)
     observation_dim = env.observation_spec["observation"].shape[-1]
     actor, _ = make_td3_actor_critic(
         observation_dim, goal_model.code_dim, env.action_spec, goal_key=POLICY_GOAL

@@ -12,7 +12,7 @@ from agrl.modules import CellArchive, load_goal_model
 
 def _guided_env(room_run, cfg, fraction, num_envs=16):
     model = load_goal_model(room_run / "goal_model.pt")
-    env = make_goal_env(cfg, model, num_envs, seed=0)
+    env = make_goal_env(cfg, model, num_envs, env_seed=0, goal_seed=1)
     env.append_transform(InitTracker())
     # The action is the robot-frame goal the policy is given: it shows what it aimed at.
     aim = TensorDictModule(lambda obs: obs[..., -2:], in_keys=["observation"], out_keys=["action"])
@@ -36,12 +36,15 @@ def test_guided_episodes_aim_at_waypoints_and_keep_their_own_goal(
     assert 0 < int(guide.guided.sum()) < 16
     # the stored inputs stay those of the episode's goal ...
     assert (td.select(*own_goal.keys()) == own_goal).all()
-    # ... the unguided robots aim at it, the guided ones at their first waypoint
+    # ... the unguided robots aim at it, the guided ones at their first waypoint not yet
+    # reached (a start within reach_radius of the first one aims at the next)
+    current = waypoints[torch.arange(len(waypoints)), guide.index]
+    assert torch.equal(guide.current_waypoint(), current)
     unguided = ~guide.guided
     assert torch.equal(td["action"][unguided], own_goal["observation"][unguided, -2:])
     guided = guide.guided
     aimed = td[guided].clone()
-    relabeler.write_goal(aimed, waypoints[guided, 0], prefixes=((),))
+    relabeler.write_goal(aimed, current[guided], prefixes=((),))
     assert torch.allclose(td["action"][guided], aimed["observation"][:, -2:])
     assert not torch.allclose(td["action"][guided], own_goal["observation"][guided, -2:])
 

@@ -133,7 +133,9 @@ def test_her_relabelling_rederives_every_goal_input(room_run, open_room, compose
     from agrl.her import GoalRelabeler
 
     cfg = compose_config(*open_room)
-    env = make_goal_env(cfg, load_goal_model(room_run / "goal_model.pt"), 4, seed=0)
+    env = make_goal_env(
+        cfg, load_goal_model(room_run / "goal_model.pt"), 4, env_seed=0, goal_seed=1
+    )
     relabel = GoalRelabeler(env)
     buffer = HERReplayBuffer(
         relabel,
@@ -192,7 +194,9 @@ def test_the_robot_frame_goal_is_scaled_by_the_env_config(room_run, open_room, c
     from agrl.modules import RobotFrameGoal
 
     cfg = compose_config(*open_room, "env.robot_frame_scale=100")
-    env = make_goal_env(cfg, load_goal_model(room_run / "goal_model.pt"), 4, seed=0)
+    env = make_goal_env(
+        cfg, load_goal_model(room_run / "goal_model.pt"), 4, env_seed=0, goal_seed=1
+    )
     td = env.reset()
     offset = (td["goal_state"] - td["state"][:, :2]).norm(dim=-1)
     assert torch.allclose(td["observation"][:, -2:].norm(dim=-1), offset / 100.0, atol=1e-5)
@@ -206,7 +210,7 @@ def test_the_arm_gets_its_joint_space_error_as_the_relative_goal(compose_config)
     cfg = compose_config("env=arm_capsule")  # on by default, divided by 0.5 rad
     goal_model = GaussianVAE(goal_dim=7, latent_dim=1)
     goal_model.fit_statistics(torch.rand(100, 7))
-    td = make_goal_env(cfg, goal_model, 2, seed=0).reset()
+    td = make_goal_env(cfg, goal_model, 2, env_seed=0, goal_seed=1).reset()
     offset = (td["goal_state"] - td["achieved_goal"]) / 0.5
     assert torch.allclose(td["observation"][:, 7:], offset, atol=1e-5)
 
