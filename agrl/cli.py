@@ -18,15 +18,11 @@ from pathlib import Path
 
 import hydra
 import torch
-from hydra import compose
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
 from agrl.artifacts import write_config
-from agrl.config_check import choice_errors, range_errors, type_errors
-from agrl.distill import TEACHER_CHOICES
-from agrl.learn import START_CHOICES
-from agrl.modules.td3_update import LOSS_FUNCTIONS
+from agrl.conf.schema import config_errors
 from agrl.pipeline import STAGES as PIPELINE_STAGES
 from agrl.pipeline import Pipeline, run_stages, summary_table
 from agrl.report import main_report
@@ -35,38 +31,17 @@ STAGES = (*PIPELINE_STAGES, "run", "recipe", "report")
 RECIPES_DIR = Path(importlib.resources.files("agrl.recipes"))
 USAGE = f"usage: agrl {{{'|'.join(STAGES)}}} [hydra overrides]   (agrl STAGE --help: the config)"
 CONFIG_ERROR = 2  # exit status of a bad command line or config, as argparse uses
-CHOICES = {  # keys checked before any stage runs
-    "learn.loss_function": LOSS_FUNCTIONS,
-    "learn.start": START_CHOICES,
-    "distill.start": START_CHOICES,
-    "distill.teacher": TEACHER_CHOICES,
-}
-RANGES = {  # shares and probabilities, also checked before any stage runs
-    "learn.her_ratio": (0.0, 1.0),
-    "learn.guide_fraction": (0.0, 1.0),
-    "distill.beta_decay": (0.0, 1.0),
-}
 
 
-def _check_overrides(cfg: DictConfig) -> None:
-    """Raises ValueError naming every value of ``cfg`` whose type differs from its default
-    (the config composed with the same group choices but no value overrides), or that is
-    not one of the values :data:`CHOICES` allows, or outside its :data:`RANGES`."""
-    hydra_cfg = HydraConfig.get()
-    groups = {group for group in hydra_cfg.runtime.choices if not group.startswith("hydra")}
-    choices = [  # group choices and deletions (``~tuning_reward``: no longer among the groups)
-        o
-        for o in hydra_cfg.overrides.task
-        if o.startswith("~") or o.split("=", 1)[0].lstrip("+") in groups
-    ]
-    reference = compose(hydra_cfg.job.config_name, overrides=choices)
-    errors = type_errors(cfg, reference) + choice_errors(cfg, CHOICES) + range_errors(cfg, RANGES)
+def _check_config(cfg: DictConfig) -> None:
+    """Raises ValueError naming every value of ``cfg`` the config schema refuses."""
+    errors = config_errors(cfg)
     if errors:
-        raise ValueError("bad override: " + "; ".join(errors))
+        raise ValueError("bad config: " + "; ".join(errors))
 
 
 def _run(stage: str, cfg: DictConfig) -> None:
-    _check_overrides(cfg)
+    _check_config(cfg)
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     if cfg.threads:
@@ -88,7 +63,9 @@ def main(argv: list[str] | None = None) -> int:
     if stage == "report":  # compares finished runs: plain arguments, no Hydra config
         return main_report(overrides)
     if stage not in STAGES:
-        print(f"agrl: unknown stage {stage!r}\n{USAGE}", file=sys.stderr)
+        print(
+            f"agrl: unknown stage {stage!r}: expected one of {', '.join(STAGES)}", file=sys.stderr
+        )
         return CONFIG_ERROR
     if stage == "recipe":
         recipes = sorted(p.stem for p in RECIPES_DIR.glob("*.yaml"))

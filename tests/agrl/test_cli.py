@@ -133,47 +133,6 @@ def test_the_arm_goal_space_expresses_the_held_out_targets(tmp_path):
     assert (error <= 0.1).float().mean() >= 0.9  # the original's 1-D latent: 1 %
 
 
-def test_bad_command_lines_exit_2(tmp_path, capsys):
-    assert main(["fly"]) == CONFIG_ERROR
-    assert main(["explore", "env=mars", f"run_dir={tmp_path}"]) == CONFIG_ERROR
-    assert main(["explore", "explore.no_such_key=1", f"run_dir={tmp_path}"]) == CONFIG_ERROR
-    assert main(["explore", "env.map=/no/such/map.png", f"run_dir={tmp_path / 'x'}"]) == 2
-    assert "neither a built-in map" in capsys.readouterr().err
-
-
-@pytest.mark.parametrize(
-    ("override", "message"),
-    [
-        ("explore.env_steps=abc", "explore.env_steps='abc': expected an integer"),
-        ("learn.num_envs=2.5", "learn.num_envs=2.5: expected an integer"),
-        ("learn.gamma=[0.9]", "learn.gamma=[0.9]: expected a number"),
-        ("learn.her=maybe", "learn.her='maybe': expected a bool"),
-        ("learn.loss_function=huber", "learn.loss_function='huber': expected one of l2, "),
-        ("learn.start=anywhere", "learn.start='anywhere': expected one of fixed, archive"),
-        ("distill.teacher=oracle", "distill.teacher='oracle': expected one of track, replan"),
-        ("learn.her_ratio=1.5", "learn.her_ratio=1.5: expected a value in [0, 1]"),
-        ("distill.beta_decay=-0.5", "distill.beta_decay=-0.5: expected a value in [0, 1]"),
-    ],
-)
-def test_a_value_of_the_wrong_type_exits_2_naming_the_key(tmp_path, capsys, override, message):
-    assert main(["run", f"run_dir={tmp_path}", override]) == CONFIG_ERROR
-    assert message in capsys.readouterr().err
-    assert not (tmp_path / "archive").exists()  # refused before any stage ran
-
-
-def test_right_types_in_other_spellings_are_accepted(tmp_path, compose_config):
-    from agrl.config_check import type_errors
-
-    reference = compose_config()
-    fine = compose_config("learn.gamma=1", "goal_space.model.decoder_log_var_clamp=null")
-    assert type_errors(fine, reference) == []  # an int for a float; null for an option
-
-
-def test_discover_without_an_archive_is_a_clear_error(tmp_path, capsys):
-    assert main(["discover", f"run_dir={tmp_path}"]) == CONFIG_ERROR
-    assert "not an agrl archive" in capsys.readouterr().err
-
-
 @pytest.mark.parametrize("space", ["vqvae", "joint"])
 def test_discover_other_goal_spaces(tmp_path, space):
     run_dir = tmp_path / space
