@@ -15,6 +15,20 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
+from agrl.modules._checksum import replace_path, sha256_file
+
+__all__ = [
+    "copy_atomic",
+    "file_hashes",
+    "read_csv",
+    "replace_path",
+    "write_config",
+    "write_csv",
+    "write_json",
+    "write_text",
+    "write_torch",
+]
+
 
 def write_text(path: str | Path, text: str) -> Path:
     """Writes ``text`` to ``path`` atomically."""
@@ -68,24 +82,6 @@ def write_config(run_dir: str | Path, cfg: DictConfig) -> Path:
     return write_text(Path(run_dir) / "config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
 
 
-def replace_path(tmp: str | Path, path: str | Path) -> Path:
-    """Moves the finished file or folder ``tmp`` to ``path``, replacing what was there.
-
-    ``tmp`` must be in the same folder as ``path`` (a rename, not a copy); at every instant
-    ``path`` is either the old complete version or the new one.
-    """
-    tmp, path = Path(tmp), Path(path)
-    if tmp.is_dir() and path.exists():
-        old = path.with_name(f".{path.name}.old")
-        shutil.rmtree(old, ignore_errors=True)
-        os.replace(path, old)
-        os.replace(tmp, path)
-        shutil.rmtree(old, ignore_errors=True)
-    else:
-        os.replace(tmp, path)
-    return path
-
-
 def copy_atomic(source: str | Path, path: str | Path) -> Path:
     """Copies the file or folder ``source`` to ``path`` atomically (see :func:`replace_path`)."""
     source, path = Path(source), Path(path)
@@ -101,3 +97,11 @@ def copy_atomic(source: str | Path, path: str | Path) -> Path:
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return path
+
+
+def file_hashes(path: str | Path, relative_to: str | Path) -> dict[str, str]:
+    """SHA-256 of the file ``path``, or of each file below the folder ``path``, by their
+    paths relative to ``relative_to`` (POSIX style, sorted)."""
+    path = Path(path)
+    files = sorted(p for p in path.rglob("*") if p.is_file()) if path.is_dir() else [path]
+    return {file.relative_to(relative_to).as_posix(): sha256_file(file) for file in files}

@@ -1,20 +1,31 @@
 """The stages of a run, each skipped or reused when its config and inputs are unchanged.
 
-Every stage records ``stages/<name>.json`` in the run directory: its *key* (a SHA-256 of the
-config entries it reads and of the keys of the stages whose outputs it reads), whether it
-finished, its result and its duration. Then, for each stage of ``agrl run`` (or of a single
-``agrl <stage>``):
+Every stage records ``stages/<name>.json`` in the run directory: its *key*, whether it
+finished, its result, its duration, the SHA-256 of each output it wrote and the env it ran
+on. The key is a SHA-256 of everything the outputs depend on:
 
-- a finished record with the current key: the stage is skipped (``resume=true`` after a kill
-  redoes nothing that finished; ``learn`` continues from its last checkpoint);
+- the config entries the stage reads, with a map given as an image file replaced by the
+  hash of its content (a map edited at the same path is a new map);
+- the content of the files it reads from earlier stages (the archive, the goal model, the
+  actor), hashed, not their paths;
+- the code: the stage's module and every agrl module it imports, data files included
+  (:mod:`agrl.fingerprint`);
+- the versions of torch, torchrl, tensordict, mujoco, dm-control, numpy and scipy.
+
+Then, for each stage of ``agrl run`` (or of a single ``agrl <stage>``):
+
+- a finished record with the current key whose outputs are all there, unchanged: the stage
+  is skipped (``resume=true`` after a kill redoes nothing that finished; ``learn`` continues
+  from its last checkpoint). A record whose outputs are missing or changed is stale: the
+  stage runs again (with ``resume=true``, which promises to continue the run as it is, that
+  is an error naming the file);
 - otherwise, with ``cache=true``, an entry ``cache_dir/<name>/<key>/`` left by any earlier
-  run: its outputs are copied in (``agrl run reward=log`` after a first run explores and
-  discovers nothing);
+  run: its outputs are copied in and checked against the entry's hashes (``agrl run
+  reward=log`` after a first run explores and discovers nothing);
 - otherwise the stage runs, and its outputs are copied into the cache.
 
-Keys chain: a new exploration changes the key of discovery, which changes the key of learning.
-Outputs of another stage found in the run directory without a record (e.g. a goal model put
-there by hand) are keyed by their content.
+A run directory is bound to the env it was explored on (the robot and its map): a stage
+with another env is refused before it starts.
 """
 
 from __future__ import annotations
@@ -23,6 +34,7 @@ import dataclasses
 import hashlib
 import json
 import time
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,11 +43,13 @@ from typing import Any
 from omegaconf import DictConfig
 from torchrl.record.loggers import Logger
 
-import agrl
 from agrl import discover, distill, explore, learn
-from agrl.artifacts import copy_atomic, write_json
+from agrl.artifacts import copy_atomic, file_hashes, write_json
+from agrl.envs.maps import BUILTIN_MAPS
 from agrl.factories import plain
+from agrl.fingerprint import code_fingerprint, library_versions
 from agrl.loggers import close_logger, make_logger
+from agrl.modules._checksum import sha256_file
 from agrl.run_dirs import STAGE_DIR
 
 # Entries of the env config that only the learning stage reads.
@@ -59,6 +73,7 @@ class Stage:
         config_keys: top-level config entries whose values the stage's outputs depend on.
         inputs: the stages whose outputs it reads.
         outputs: the files and folders it writes into the run directory.
+        reads: the outputs of ``inputs`` it reads (each must exist when it starts).
     """
 
     name: str
@@ -66,6 +81,7 @@ class Stage:
     config_keys: tuple[str, ...]
     inputs: tuple[str, ...]
     outputs: tuple[str, ...]
+    reads: tuple[str, ...] = ()
 
 
 STAGES: dict[str, Stage] = {
@@ -89,6 +105,7 @@ STAGES: dict[str, Stage] = {
                 discover.HISTORY_CSV,
                 discover.FIGURE,
             ),
+            (explore.ARCHIVE_DIR,),
         ),
         Stage(
             "learn",
@@ -103,6 +120,7 @@ STAGES: dict[str, Stage] = {
                 learn.WAYPOINT_FIGURE,
                 learn.ACTOR_FILE,
             ),
+            (explore.ARCHIVE_DIR, discover.GOAL_MODEL_FILE),
         ),
         Stage(
             "distill",
@@ -116,6 +134,7 @@ STAGES: dict[str, Stage] = {
                 distill.CURVE_FIGURE,
                 distill.TRAJECTORY_FIGURE,
             ),
+            (explore.ARCHIVE_DIR, discover.GOAL_MODEL_FILE, learn.ACTOR_FILE),
         ),
     )
 }
@@ -161,14 +180,41 @@ def _hash(payload: Any) -> str:
     return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()
 
 
-def _content_hash(paths: Sequence[Path]) -> str:
-    digest = hashlib.sha256()
-    for path in paths:
-        files = sorted(p for p in path.rglob("*") if p.is_file()) if path.is_dir() else [path]
-        for file in files:
-            digest.update(str(file.relative_to(path.parent)).encode())
-            digest.update(file.read_bytes())
-    return digest.hexdigest()
+def _outputs_hashes(root: Path, outputs: Sequence[str]) -> dict[str, str]:
+    hashes: dict[str, str] = {}
+    for output in outputs:
+        if (root / output).exists():
+            hashes.update(file_hashes(root / output, root))
+    return hashes
+
+
+def _mismatch(root: Path, expected: dict[str, str]) -> str | None:
+    """The first file of ``expected`` (relative to ``root``) that is missing or whose hash
+    differs, said in a few words; ``None`` when all match."""
+    for name, digest in sorted(expected.items()):
+        path = root / name
+        if not path.is_file():
+            return f"{path} is missing"
+        if sha256_file(path) != digest:
+            return f"{path} has changed since the stage wrote it"
+    return None
+
+
+def env_identity(env_cfg: DictConfig) -> dict[str, Any]:
+    """What binds a run directory to its env: the robot and its map (an image file by the
+    hash of its content)."""
+    return {"name": env_cfg.name, "map": _map_value(env_cfg.get("map"))}
+
+
+def _map_value(spec: Any) -> Any:
+    """A map setting as the key sees it: a built-in name as it is, an image file by its
+    content's hash (the env itself refuses a missing file with a clear error)."""
+    if spec is None or spec in BUILTIN_MAPS or not Path(str(spec)).is_file():
+        return spec
+    return {"image_sha256": sha256_file(spec)}
+
+
+RECORD_FIELDS = {"key": str, "finished": bool}
 
 
 class Pipeline:
@@ -188,37 +234,84 @@ class Pipeline:
         return self.run_dir / STAGE_DIR / f"{name}.json"
 
     def record(self, name: str) -> dict[str, Any] | None:
-        """The stage's record in this run directory (``None`` when there is none)."""
+        """The stage's record in this run directory (``None`` when there is none).
+
+        Raises:
+            ValueError: the file is not a stage record (not JSON, or not an object with a
+                string ``key`` and a boolean ``finished``).
+        """
         path = self.record_path(name)
         if not path.is_file():
             return None
         try:
-            return json.loads(path.read_text())
-        except json.JSONDecodeError as error:
+            record = json.loads(path.read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError) as error:
             raise ValueError(f"{path} is not a valid stage record: {error}") from error
+        if not isinstance(record, dict) or any(
+            not isinstance(record.get(field), kind) for field, kind in RECORD_FIELDS.items()
+        ):
+            raise ValueError(
+                f"{path} is not a stage record (a JSON object with a string 'key' and a "
+                "boolean 'finished'): delete it to run the stage again"
+            )
+        return record
 
     def key(self, name: str) -> str:
-        """The key of stage ``name`` for this config and the inputs in the run directory."""
+        """The key of stage ``name`` for this config, code and the inputs in the run directory.
+
+        Raises:
+            ValueError: a file the stage reads is missing from the run directory.
+        """
         stage = STAGES[name]
         config = {}
         for entry in stage.config_keys:
             value = self.cfg[entry]
             value = plain(value) if isinstance(value, DictConfig) else value
-            if entry == "env" and name not in ("learn", "distill"):
-                value = {k: v for k, v in value.items() if k not in LEARN_ONLY_ENV_KEYS}
+            if entry == "env":
+                if name not in ("learn", "distill"):
+                    value = {k: v for k, v in value.items() if k not in LEARN_ONLY_ENV_KEYS}
+                if "map" in value:
+                    value["map"] = _map_value(value["map"])
             config[entry] = value
         inputs = {}
-        for source in stage.inputs:
-            record = self.record(source)
-            if record is not None and record.get("finished"):
-                inputs[source] = record["key"]
-            else:
-                paths = [self.run_dir / out for out in STAGES[source].outputs]
-                inputs[source] = _content_hash([p for p in paths if p.exists()])
-        return _hash({"stage": name, "agrl": agrl.__version__, "config": config, "inputs": inputs})
+        for read in stage.reads:
+            path = self.run_dir / read
+            if not path.exists():
+                source = next(s for s in stage.inputs if read in STAGES[s].outputs)
+                raise ValueError(
+                    f"stage {name!r} reads {path}, which does not exist: run 'agrl {source}' "
+                    "(or 'agrl run') in this run_dir first"
+                )
+            inputs.update(file_hashes(path, self.run_dir))
+        return _hash(
+            {
+                "stage": name,
+                "code": code_fingerprint(stage.run.__module__),
+                "libraries": library_versions(),
+                "config": config,
+                "inputs": inputs,
+            }
+        )
+
+    def check_env(self) -> None:
+        """Refuses to run in a run directory whose stages ran on another env.
+
+        Raises:
+            ValueError: naming the run directory's env and this config's.
+        """
+        current = env_identity(self.cfg.env)
+        for name in STAGES:
+            record = self.record(name)
+            bound = record.get("env") if record is not None else None
+            if bound is not None and bound != current:
+                raise ValueError(
+                    f"{self.run_dir} holds stages run on env {_describe(bound)}, but this run "
+                    f"has env {_describe(current)}: use the same env, or a new run_dir"
+                )
 
     def run(self, names: Sequence[str]) -> list[StageOutcome]:
         """Runs (or skips, or reuses) the stages ``names`` in order."""
+        self.check_env()
         logger = make_logger(self.cfg, self.run_dir)
         try:
             return [self._run_stage(STAGES[name], logger) for name in names]
@@ -229,44 +322,80 @@ class Pipeline:
         start = time.perf_counter()
         key = self.key(stage.name)
         record = self.record(stage.name)
-        if record is not None and record["key"] == key and record.get("finished"):
-            return StageOutcome(stage.name, "done", time.perf_counter() - start, record["result"])
-        if record is not None and record["key"] != key and self.cfg.resume:
+        if record is not None and record["key"] == key and record["finished"]:
+            stale = _mismatch(self.run_dir, record.get("outputs", {}))
+            if stale is None:
+                return StageOutcome(
+                    stage.name, "done", time.perf_counter() - start, record["result"]
+                )
+            if self.cfg.resume:
+                raise ValueError(
+                    f"resume=true, but stage {stage.name!r} cannot be resumed as it was: "
+                    f"{stale}; run without resume=true to compute it again"
+                )
+            warnings.warn(f"stage {stage.name!r} runs again: {stale}", stacklevel=2)
+        elif record is not None and record["key"] != key and self.cfg.resume:
             raise ValueError(
                 f"resume=true, but {self.record_path(stage.name)} was started with another "
-                f"config or other inputs for stage {stage.name!r}: resume with the same "
-                "overrides, or start a new run_dir"
+                f"config, code or inputs for stage {stage.name!r}: resume with the same "
+                "overrides and code, or start a new run_dir"
             )
         cached = self._from_cache(stage, key)
         if cached is not None:
-            self._write_record(stage.name, key, cached["result"], cached["seconds"])
+            self._write_record(stage, key, cached["result"], cached["seconds"])
             return StageOutcome(stage.name, "cached", time.perf_counter() - start, cached["result"])
-        self._write_record(stage.name, key, None, None)
+        self._write_record(stage, key, None, None)
         result = stage.run(self.cfg, self.run_dir, logger)
         if dataclasses.is_dataclass(result):
             result = dataclasses.asdict(result)
         seconds = time.perf_counter() - start
-        self._write_record(stage.name, key, result, seconds)
+        self._write_record(stage, key, result, seconds)
         self._to_cache(stage, key)
         return StageOutcome(stage.name, "ran", seconds, result)
 
     def _write_record(
-        self, name: str, key: str, result: dict[str, Any] | None, seconds: float | None
+        self, stage: Stage, key: str, result: dict[str, Any] | None, seconds: float | None
     ) -> None:
-        record = {"key": key, "finished": result is not None, "result": result, "seconds": seconds}
-        write_json(self.record_path(name), record)
+        finished = result is not None
+        record = {
+            "key": key,
+            "finished": finished,
+            "result": result,
+            "seconds": seconds,
+            "env": env_identity(self.cfg.env),
+            "outputs": _outputs_hashes(self.run_dir, stage.outputs) if finished else {},
+        }
+        write_json(self.record_path(stage.name), record)
 
     def _cache_entry(self, stage: Stage, key: str) -> Path | None:
         return None if self.cache_dir is None else self.cache_dir / stage.name / key
 
     def _from_cache(self, stage: Stage, key: str) -> dict[str, Any] | None:
+        """The cached entry's record, its outputs copied in and verified (``None``: no entry,
+        or one whose files do not match its record: the stage then runs)."""
         entry = self._cache_entry(stage, key)
         if entry is None or not (entry / "record.json").is_file():
+            return None
+        try:
+            record = json.loads((entry / "record.json").read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError):
+            record = None
+        if not isinstance(record, dict) or not isinstance(record.get("outputs"), dict):
+            warnings.warn(
+                f"ignoring the cache entry {entry}: its record is unreadable", stacklevel=2
+            )
+            return None
+        stale = _mismatch(entry, record["outputs"])
+        if stale is not None:
+            warnings.warn(f"ignoring the cache entry {entry}: {stale}", stacklevel=2)
             return None
         for output in stage.outputs:
             if (entry / output).exists():
                 copy_atomic(entry / output, self.run_dir / output)
-        return json.loads((entry / "record.json").read_text())
+        stale = _mismatch(self.run_dir, record["outputs"])
+        if stale is not None:
+            raise ValueError(f"copying the cache entry {entry} failed: {stale}")
+        return record
 
     def _to_cache(self, stage: Stage, key: str) -> None:
         entry = self._cache_entry(stage, key)
@@ -277,6 +406,13 @@ class Pipeline:
             if (self.run_dir / output).exists():
                 copy_atomic(self.run_dir / output, entry / output)
         copy_atomic(self.record_path(stage.name), entry / "record.json")
+
+
+def _describe(identity: dict[str, Any]) -> str:
+    map_value = identity.get("map")
+    if isinstance(map_value, dict):
+        map_value = f"an image file (sha256 {map_value['image_sha256'][:12]})"
+    return f"{identity['name']}" + (f" on map {map_value}" if map_value is not None else "")
 
 
 def summary_table(outcomes: Sequence[StageOutcome]) -> str:

@@ -1,8 +1,11 @@
 import dataclasses
 import json
 import re
+import shutil
 
+import numpy as np
 import pytest
+from PIL import Image
 
 from agrl.artifacts import read_csv
 from agrl.cli import CONFIG_ERROR, main
@@ -96,3 +99,57 @@ def test_resume_without_a_run_dir_continues_the_latest_run(tmp_path, monkeypatch
     out = capsys.readouterr().out
     assert f"run directory: {first}" in out
     assert _statuses(out) == {"explore": "done", "discover": "ran", "learn": "ran"}
+
+
+@pytest.fixture
+def edit_source(monkeypatch):
+    """``edit(name)`` makes the code fingerprint read the agrl source file ``name`` (e.g.
+    ``"learn.py"`` of ``agrl/``) with a line appended, as if it had been edited."""
+    from agrl import fingerprint
+
+    original = fingerprint.read_source
+
+    def edit(folder: str, name: str) -> None:
+        def read(path):
+            data = original(path)
+            return (
+                data + b"\n# edited\n" if (path.parent.name, path.name) == (folder, name) else data
+            )
+
+        monkeypatch.setattr(fingerprint, "read_source", read)
+        fingerprint.code_fingerprint.cache_clear()
+
+    yield edit
+    monkeypatch.undo()
+    fingerprint.code_fingerprint.cache_clear()
+
+
+def test_edited_code_and_maps_invalidate_exactly_the_stages_that_depend_on_them(
+    tmp_path, compose_config, tiny, open_room_map, edit_source
+):
+    room = tmp_path / "room.png"
+    shutil.copy(open_room_map, room)
+    cfg = compose_config(*tiny, f"env.map={room}", "env.start=[500.0,500.0,0.0]")
+    pipeline = Pipeline(cfg, tmp_path / "run")
+    first = pipeline.run(["explore", "discover", "learn"])
+    keys = {name: pipeline.key(name) for name in STAGES}
+
+    def changed() -> set[str]:
+        return {name for name in STAGES if pipeline.key(name) != keys[name]}
+
+    edit_source("agrl", "learn.py")  # read by learning and distillation (which imports it)
+    assert changed() == {"learn", "distill"}
+    edit_source("agrl", "report.py")  # read by no stage
+    assert changed() == set()
+    edit_source("modules", "vae.py")  # agrl.modules: every stage imports it
+    assert changed() == set(STAGES)
+    edit_source("agrl", "no_such_file.py")
+    assert changed() == set()
+    # A map edited at the same path: a wall through the room (every stage runs on the map).
+    image = np.array(Image.open(room))
+    image[440:561, 470:480] = 0
+    Image.fromarray(image).save(room)
+    assert changed() == set(STAGES)
+    again = Pipeline(cfg, tmp_path / "other_run").run(["explore"])[0]
+    assert again.status == "ran"  # not served from the cache with the old map's archive
+    assert again.result["cells"] != first[0].result["cells"]
