@@ -22,6 +22,8 @@ Writes ``metrics.csv``, ``eval.json``, ``learning_curve.png``, ``trajectories.pn
 from __future__ import annotations
 
 import dataclasses
+import json
+import os
 import shutil
 import time
 import warnings
@@ -38,7 +40,7 @@ from torchrl.envs import InitTracker
 from torchrl.record.loggers import Logger
 from tqdm import tqdm
 
-from agrl.artifacts import replace_path, write_csv, write_json, write_torch
+from agrl.artifacts import file_hashes, write_csv, write_json, write_torch
 from agrl.discover import GOAL_MODEL_FILE
 from agrl.envs.plotting import save_figure, save_trajectories_png
 from agrl.evaluate import (
@@ -61,9 +63,11 @@ from agrl.modules import (
     make_exploration_policy,
     make_td3_actor_critic,
 )
+from agrl.modules._checksum import sha256_file
 from agrl.seeding import seed_torch, stream_seed
 
 CHECKPOINT_DIR = "checkpoints"
+MANIFEST = "manifest.json"  # a checkpoint's files and their SHA-256
 ACTOR_FILE = "actor.pt"
 METRICS_CSV = "metrics.csv"
 EVAL_JSON = "eval.json"
@@ -101,6 +105,7 @@ class Progress:
     next_eval: int = 0
     next_checkpoint: int = 0
     rows: list = dataclasses.field(default_factory=list)
+    results: dict = dataclasses.field(default_factory=dict)  # the last evaluation's, as dicts
 
 
 def _archive(cfg: DictConfig, run_dir: Path) -> CellArchive | None:
@@ -251,23 +256,57 @@ def _learning_curve(
 
 
 class Checkpointer:
-    """The whole training state in ``checkpoints/``, written atomically (temp dir + rename)."""
+    """The whole training state in ``checkpoints/``, so that ``resume=true`` continues a
+    killed run to the numbers of an uninterrupted one.
+
+    Each checkpoint is written whole into a folder of its own (``step-<env steps>/``), its
+    files' SHA-256 listed last in ``manifest.json``; then the symbolic link
+    ``checkpoints/last`` is switched to it in one atomic rename, and older folders are
+    removed. ``last`` thus always names a complete checkpoint, whenever the run is killed
+    (a checkpoint of the old layout, a plain ``last/`` folder, is moved aside once), and a
+    checkpoint whose files do not match its manifest is refused on load.
+    """
 
     def __init__(self, run_dir: Path) -> None:
-        self.path = run_dir / CHECKPOINT_DIR / "last"
+        self.root = run_dir / CHECKPOINT_DIR
+        self.path = self.root / "last"
 
     def exists(self) -> bool:
         return (self.path / "state.pt").is_file()
 
-    def save(self, state: dict[str, Any], buffer: TensorDictReplayBuffer) -> None:
-        tmp = self.path.with_name(".last.tmp")
-        shutil.rmtree(tmp, ignore_errors=True)
-        tmp.mkdir(parents=True)
-        buffer.dumps(tmp / "replay_buffer")
-        torch.save(state, tmp / "state.pt")
-        replace_path(tmp, self.path)
+    def save(self, state: dict[str, Any], buffer: TensorDictReplayBuffer, frames: int) -> None:
+        folder = self.root / f"step-{frames:012d}"
+        shutil.rmtree(folder, ignore_errors=True)  # a partial one, from a run killed here
+        folder.mkdir(parents=True)
+        buffer.dumps(folder / "replay_buffer")
+        torch.save(state, folder / "state.pt")
+        write_json(folder / MANIFEST, file_hashes(folder, folder))
+        if self.path.is_dir() and not self.path.is_symlink():
+            os.replace(self.path, self.root / "step-old-layout")
+        link = self.root / ".last.tmp"
+        link.unlink(missing_ok=True)
+        link.symlink_to(folder.name, target_is_directory=True)
+        os.replace(link, self.path)
+        for old in self.root.glob("step-*"):
+            if old != folder:
+                shutil.rmtree(old, ignore_errors=True)
 
     def load(self, buffer: TensorDictReplayBuffer) -> dict[str, Any]:
+        """Loads ``last`` into ``buffer`` and returns its state, after checking its files.
+
+        Raises:
+            ValueError: a file of the checkpoint is missing or differs from its manifest.
+        """
+        manifest = self.path / MANIFEST
+        if manifest.is_file():
+            for name, digest in json.loads(manifest.read_text()).items():
+                path = self.path / name
+                if not path.is_file() or sha256_file(path) != digest:
+                    state = "missing" if not path.is_file() else "changed since it was written"
+                    raise ValueError(
+                        f"checkpoint file {path} is {state}: delete {self.root} to train "
+                        "from the start"
+                    )
         buffer.loads(self.path / "replay_buffer")
         return torch.load(self.path / "state.pt", weights_only=False)
 
@@ -357,7 +396,7 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
         }
         if guide is not None:
             state["guide_rng"] = guide.rng_state()
-        checkpointer.save(state, buffer)
+        checkpointer.save(state, buffer, progress.frames)
 
     columns = METRIC_NAMES
     evaluations = [("direct", evaluator, TRAJECTORY_FIGURE, "eval/", None)]
@@ -388,6 +427,7 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
                 f"success {results[name].success:.2f}",
                 waypoints=waypoints,
             )
+        progress.results = {name: dataclasses.asdict(r) for name, r in results.items()}
         row = {"env_steps": frames, "updates": progress.updates, "seconds": progress.seconds}
         row.update({**metrics, **train, "charts/SPS": sps})
         progress.rows.append(row)
@@ -400,7 +440,6 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
     bar = tqdm(
         total=learn.env_steps, initial=progress.frames, desc="learn", unit="step", mininterval=1.0
     )
-    results: dict[str, EvalResult] = {}
     tic = time.perf_counter()
     for batch in collector:
         progress.frames += batch.numel()
@@ -429,6 +468,8 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
         tic = time.perf_counter()
     bar.close()
     collector.shutdown()
+    # From the last evaluation, which a run killed after its last checkpoint made before.
+    results = {name: EvalResult(**values) for name, values in progress.results.items()}
     if not results:
         raise ValueError("learn.env_steps is smaller than one batch: nothing was trained")
     result = results["direct"]

@@ -96,8 +96,8 @@ def kill_after_first_checkpoint(monkeypatch):
 
     original_save = learn.Checkpointer.save
 
-    def save_then_die(self, state, buffer):
-        original_save(self, state, buffer)
+    def save_then_die(self, *args):
+        original_save(self, *args)
         raise KeyboardInterrupt
 
     def arm():
