@@ -275,14 +275,30 @@ class Pipeline:
             config[entry] = value
         inputs = {}
         for read in stage.reads:
+            source = next(s for s in stage.inputs if read in STAGES[s].outputs)
             path = self.run_dir / read
             if not path.exists():
-                source = next(s for s in stage.inputs if read in STAGES[s].outputs)
                 raise ValueError(
                     f"stage {name!r} reads {path}, which does not exist: run 'agrl {source}' "
                     "(or 'agrl run') in this run_dir first"
                 )
-            inputs.update(file_hashes(path, self.run_dir))
+            hashes = file_hashes(path, self.run_dir)
+            record = self.record(source)
+            if record is not None and record["finished"]:
+                written = {
+                    file: digest
+                    for file, digest in record.get("outputs", {}).items()
+                    if file == read or file.startswith(f"{read}/")
+                }
+                if written and written != hashes:
+                    stale = (
+                        _mismatch(self.run_dir, written) or f"{path} holds files it did not write"
+                    )
+                    raise ValueError(
+                        f"stage {name!r} reads what stage {source!r} wrote, but {stale}: run "
+                        f"'agrl {source}' (or 'agrl run') again"
+                    )
+            inputs.update(hashes)
         return _hash(
             {
                 "stage": name,

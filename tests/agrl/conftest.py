@@ -88,6 +88,18 @@ def room_run(tmp_path_factory, open_room) -> Path:
     return run_dir
 
 
+@pytest.fixture(scope="session")
+def discovered_dots(tmp_path_factory, tiny) -> Path:
+    """`dots` explored and discovered once through `agrl run` with the tiny budgets;
+    tests copy it before changing it."""
+    from agrl.cli import main
+
+    run_dir = tmp_path_factory.mktemp("discovered_dots")
+    args = ["run", f"run_dir={run_dir}", "run_stages=[explore,discover]", "cache=false"]
+    assert main([*args, *tiny]) == 0
+    return run_dir
+
+
 @pytest.fixture
 def kill_after_first_checkpoint(monkeypatch):
     """``arm()`` makes learning die (KeyboardInterrupt) right after its next checkpoint and

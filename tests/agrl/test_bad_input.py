@@ -19,20 +19,11 @@ def _refused(capsys, *named: str) -> str:
     return err
 
 
-@pytest.fixture(scope="module")
-def explored(tmp_path_factory, tiny):
-    """A run directory of `dots`, explored and discovered with tiny budgets."""
-    run_dir = tmp_path_factory.mktemp("explored")
-    args = ["run", f"run_dir={run_dir}", "run_stages=[explore,discover]", "cache=false"]
-    assert main([*args, *tiny]) == 0
-    return run_dir
-
-
 @pytest.fixture
-def run_dir(tmp_path, explored):
-    """A private copy of the explored run directory."""
+def run_dir(tmp_path, discovered_dots):
+    """A private copy of an explored and discovered run directory of `dots`."""
     copy = tmp_path / "run"
-    shutil.copytree(explored, copy)
+    shutil.copytree(discovered_dots, copy)
     return copy
 
 
@@ -110,10 +101,21 @@ def test_a_truncated_archive_is_refused_and_left_as_it_is(run_dir, capsys, tiny)
     memmap = run_dir / "archive" / "achieved_goal.memmap"
     data = memmap.read_bytes()
     memmap.write_bytes(data[: len(data) // 2])
-    (run_dir / "stages" / "discover.json").unlink()
+    for stage in ("explore", "discover"):  # an archive handed in without its records
+        (run_dir / "stages" / f"{stage}.json").unlink()
     assert main(["discover", f"run_dir={run_dir}", *tiny]) == CONFIG_ERROR
     _refused(capsys, str(memmap), "truncated")
     assert memmap.read_bytes() == data[: len(data) // 2]  # not grown back, not zero-filled
+
+
+def test_an_input_changed_since_its_stage_wrote_it_is_refused(run_dir, capsys, tiny):
+    memmap = run_dir / "archive" / "achieved_goal.memmap"
+    data = bytearray(memmap.read_bytes())
+    data[0] ^= 1
+    memmap.write_bytes(bytes(data))
+    assert main(["learn", f"run_dir={run_dir}", *tiny]) == CONFIG_ERROR
+    _refused(capsys, str(memmap), "has changed since the stage wrote it", "agrl explore")
+    assert memmap.read_bytes() == bytes(data)
 
 
 def test_a_corrupted_goal_model_is_refused(run_dir, capsys, tiny):

@@ -44,14 +44,6 @@ class Killed(KeyboardInterrupt):
     """The injected fault (a KeyboardInterrupt, as a Ctrl-C or a dying job would raise)."""
 
 
-@pytest.fixture(scope="module")
-def discovered(tmp_path_factory, tiny):
-    run_dir = tmp_path_factory.mktemp("discovered")
-    args = ["run", f"run_dir={run_dir}", "run_stages=[explore,discover]", "cache=false"]
-    assert main([*args, *tiny]) == 0
-    return run_dir
-
-
 def _numbers(run_dir: Path) -> tuple[list, dict]:
     rows = [
         {k: v for k, v in r.items() if k not in TIMING} for r in read_csv(run_dir / "metrics.csv")
@@ -86,14 +78,14 @@ def _learn(run_dir: Path, tiny: list[str], *extra: str) -> int:
 
 
 def test_learning_killed_anywhere_resumes_to_the_same_numbers(
-    tmp_path, discovered, tiny, monkeypatch
+    tmp_path, discovered_dots, tiny, monkeypatch
 ):
     # The figures are redrawn at each evaluation and take most of a tiny run's time; the
     # numbers compared do not depend on them.
     monkeypatch.setattr(learn, "save_trajectories_png", lambda *args, **kwargs: None)
     monkeypatch.setattr(learn, "_learning_curve", lambda *args, **kwargs: None)
     whole = tmp_path / "whole"
-    shutil.copytree(discovered, whole)
+    shutil.copytree(discovered_dots, whole)
     calls: list[str] = []
     with monkeypatch.context() as patch:
         _instrument(patch, calls)
@@ -107,7 +99,7 @@ def test_learning_killed_anywhere_resumes_to_the_same_numbers(
     first_switch = next(i + 1 for i, name in enumerate(calls) if name == "symlink_to") + 1
     for kill_at in kills:
         run_dir = tmp_path / f"killed_at_{kill_at}"
-        shutil.copytree(discovered, run_dir)
+        shutil.copytree(discovered_dots, run_dir)
         with monkeypatch.context() as patch:
             _instrument(patch, [], kill_at)
             with pytest.raises(Killed):
@@ -135,10 +127,10 @@ sys.exit(main(sys.argv[1:]))
 """
 
 
-def test_a_real_kill_inside_a_checkpoint_write_resumes(tmp_path, discovered, tiny):
+def test_a_real_kill_inside_a_checkpoint_write_resumes(tmp_path, discovered_dots, tiny):
     whole, killed = tmp_path / "whole", tmp_path / "killed"
     for run_dir in (whole, killed):
-        shutil.copytree(discovered, run_dir)
+        shutil.copytree(discovered_dots, run_dir)
     assert _learn(whole, tiny) == 0
     args = ["learn", f"run_dir={killed}", "cache=false", *tiny, *FAST]
     process = subprocess.run([sys.executable, "-c", KILL_IN_CHECKPOINT, *args], timeout=300)
@@ -151,10 +143,10 @@ def test_a_real_kill_inside_a_checkpoint_write_resumes(tmp_path, discovered, tin
 
 
 def test_a_changed_checkpoint_is_refused(
-    tmp_path, discovered, tiny, capsys, kill_after_first_checkpoint
+    tmp_path, discovered_dots, tiny, capsys, kill_after_first_checkpoint
 ):
     run_dir = tmp_path / "run"
-    shutil.copytree(discovered, run_dir)
+    shutil.copytree(discovered_dots, run_dir)
     revive = kill_after_first_checkpoint()
     with pytest.raises(KeyboardInterrupt):
         _learn(run_dir, tiny)

@@ -48,26 +48,16 @@ def test_unknown_streams_and_negative_seeds_are_refused(seed, stage, consumer):
         stream_seed(seed, stage, consumer)
 
 
-def test_go_explore_seeds_its_generator_and_the_env_independently():
+def _seeded_collector(seed: int) -> GoExploreCollector:
+    archive, selector = CellArchive(DistanceCellRule(5.0)), StartOnlySelector()
     env = DiffDriveEnv(num_envs=4)
-    collector = GoExploreCollector(
-        env,
-        CellArchive(DistanceCellRule(5.0)),
-        StartOnlySelector(),
-        explore_steps=5,
-        total_frames=20,
-        seed=0,
-    )
+    return GoExploreCollector(env, archive, selector, explore_steps=5, total_frames=20, seed=seed)
+
+
+def test_go_explore_seeds_its_generator_and_the_env_independently():
+    collector = _seeded_collector(0)
     collector_draw = torch.rand(8, generator=collector.generator)
-    env_draw = torch.rand(8, generator=env._generator)
+    env_draw = torch.rand(8, generator=collector.env._generator)
     assert not torch.equal(collector_draw, env_draw)
-    again = DiffDriveEnv(num_envs=4)
-    GoExploreCollector(
-        again,
-        CellArchive(DistanceCellRule(5.0)),
-        StartOnlySelector(),
-        explore_steps=5,
-        total_frames=20,
-        seed=0,
-    )
+    again = _seeded_collector(0).env
     assert torch.equal(env_draw, torch.rand(8, generator=again._generator))
