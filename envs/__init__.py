@@ -7,12 +7,14 @@ from agrl.envs.arm_model import ArmModel, ee_pose, uniform_joint_goals, valid_fr
 from agrl.envs.arm_render import save_capsule_png
 from agrl.envs.batched_arm_env import BatchedArmEnv
 from agrl.envs.diffdrive import DiffDriveEnv
+from agrl.envs.diffdrive_kinematics import ACTION_MODES
 from agrl.envs.gym_diffdrive import register as _register_gym
 from agrl.envs.maps import BUILTIN_MAPS, OccupancyMap
 
 _register_gym()
 
 __all__ = [
+    "ACTION_MODES",
     "BUILTIN_MAPS",
     "ArmEnv",
     "ArmModel",

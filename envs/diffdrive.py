@@ -44,8 +44,10 @@ class DiffDriveEnv(EnvBase):
     ``td`` (Go-Explore's "go" step) and partial resets follow the ``"_reset"`` mask.
 
     Keys: ``"observation"`` ``[x/600, y/600, cos theta, sin theta]`` (+ ``lasers`` range
-    readings / ``laser_range``), ``"achieved_goal"`` ``(x, y)``, ``"action"`` (left, right)
-    wheel commands in ``[-1, 1]``, ``"reward"`` 0 (a goal transform writes the task's reward).
+    readings / ``laser_range``), ``"achieved_goal"`` ``(x, y)``, ``"action"`` in ``[-1, 1]^2``
+    (``action="wheels"``: the (left, right) wheel commands; ``"dv"``: (turn, speed), the
+    original experiments' controller, see :mod:`agrl.envs.diffdrive_kinematics`),
+    ``"reward"`` 0 (a goal transform writes the task's reward).
     Episodes are truncated (never terminated) after ``max_steps`` steps.
 
     Args:
@@ -62,6 +64,8 @@ class DiffDriveEnv(EnvBase):
         lasers: number of range sensors appended to the observation (0 = none, the paper's).
         laser_fov: angular spread of the lasers, in degrees, centred on the heading.
         laser_range: maximal laser reading, in units.
+        action: ``"wheels"`` (raw wheel commands; a step turns at most 0.25 rad) or ``"dv"``
+            ((turn, speed); a step turns up to 0.79 rad on the spot).
         device: where the tensors live.
         seed: seed of the env's generator (random actions).
     """
@@ -85,6 +89,7 @@ class DiffDriveEnv(EnvBase):
         lasers: int = 0,
         laser_fov: float = 180.0,
         laser_range: float = 100.0,
+        action: str = "wheels",
         device: torch.device | str = "cpu",
         seed: int | None = None,
     ) -> None:
@@ -104,6 +109,7 @@ class DiffDriveEnv(EnvBase):
             wheel_separation=wheel_separation,
             max_wheel_speed=max_wheel_speed,
             substeps=substeps,
+            action=action,
         ).to(self.device)
         self.lasers = (
             RangeSensors(
@@ -125,6 +131,11 @@ class DiffDriveEnv(EnvBase):
         self._last_state = self._start.expand(num_envs, 3).clone()
         self._start_pool: torch.Tensor | None = None
         self._make_specs(num_envs)
+
+    @property
+    def action_mode(self) -> str:
+        """How actions become wheel commands: ``"wheels"`` or ``"dv"``."""
+        return self.kinematics.action
 
     # ------------------------------------------------------------------ specs
     def _make_specs(self, n: int) -> None:
@@ -273,7 +284,8 @@ class DiffDriveEnv(EnvBase):
         self._generator.set_state(state["generator"])
 
     def rand_action(self, tensordict: TensorDictBase | None = None) -> TensorDictBase:
-        """Uniform random wheel commands, drawn from the env's own (seeded) generator."""
+        """Uniform random actions in ``[-1, 1]^2``, drawn from the env's own (seeded)
+        generator."""
         action = (
             torch.rand(self.action_spec.shape, generator=self._generator, device=self.device)
             .mul_(2)

@@ -10,6 +10,15 @@ Per move (Euler, wheel radius 1, wheel commands ``v_l, v_r`` in units per move):
 A move whose end point lies in a blocked cell of the clearance grid is undone (the whole pose
 is kept), as in the paper-era fastsim. One env step repeats the same command ``substeps`` times.
 
+Two action modes (:data:`ACTION_MODES`) map an action in ``[-1, 1]^2`` to wheel commands:
+
+- ``wheels``: the action is ``(v_l, v_r)`` itself; a step turns at most
+  ``substeps * speed / wheel_separation`` (0.25 rad with the defaults);
+- ``dv``: the original experiments' controller: the action ``(turn, speed)`` becomes
+  ``(v_l, v_r) = (pi turn + speed, -pi turn + speed)``, so a step turns up to
+  ``substeps * pi * speed / wheel_separation`` (0.79 rad) on the spot and travels up to
+  ``substeps * speed`` (5 units), as in ``wheels``. A positive turn lowers the heading.
+
 Example:
     >>> import torch
     >>> from agrl.envs.maps import OccupancyMap
@@ -18,7 +27,10 @@ Example:
     >>> kinematics = DiffDriveKinematics(torch.from_numpy(grid.blocked.copy()))
     >>> pose = torch.tensor([[500.0, 500.0, 0.0]])
     >>> kinematics.step(pose, torch.tensor([[1.0, 1.0]]))
-    tensor([[505.,   500.,     0.]])
+    tensor([[505., 500.,   0.]])
+    >>> dv = DiffDriveKinematics(torch.from_numpy(grid.blocked.copy()), action="dv")
+    >>> dv.step(pose, torch.tensor([[1.0, 0.0]]))  # a full turn on the spot: -pi / 4
+    tensor([[500.0000, 500.0000,  -0.7854]])
 """
 
 from __future__ import annotations
@@ -26,6 +38,8 @@ from __future__ import annotations
 import math
 
 import torch
+
+ACTION_MODES = ("wheels", "dv")
 
 
 class DiffDriveKinematics:
@@ -38,6 +52,7 @@ class DiffDriveKinematics:
         wheel_separation: distance between the wheels.
         max_wheel_speed: wheel travel per move for a command of 1.
         substeps: moves per env step.
+        action: how an action becomes wheel commands: ``wheels`` or ``dv`` (see the module).
     """
 
     def __init__(
@@ -46,7 +61,10 @@ class DiffDriveKinematics:
         wheel_separation: float = 20.0,
         max_wheel_speed: float = 1.0,
         substeps: int = 5,
+        action: str = "wheels",
     ) -> None:
+        if action not in ACTION_MODES:
+            raise ValueError(f"action must be one of {ACTION_MODES}, got {action!r}")
         if blocked.dtype != torch.bool or blocked.ndim != 2:
             raise ValueError(
                 f"blocked must be a 2-D bool grid, got {blocked.dtype} {blocked.shape}"
@@ -63,6 +81,7 @@ class DiffDriveKinematics:
         self.speed = float(max_wheel_speed)
         self.turn_scale = float(max_wheel_speed) / (2.0 * wheel_separation)
         self.substeps = int(substeps)
+        self.action = action
 
     def to(self, device: torch.device | str) -> DiffDriveKinematics:
         """Moves the grid to ``device`` (in place) and returns self."""
@@ -70,19 +89,24 @@ class DiffDriveKinematics:
         return self
 
     def step(self, pose: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
-        """One env step: ``substeps`` moves with wheel commands ``action`` in ``[-1, 1]``.
+        """One env step: ``substeps`` moves with the wheel commands of ``action``.
 
         Args:
             pose: ``[N, 3]`` float poses, all collision-free.
-            action: ``[N, 2]`` (left, right) wheel commands; clipped to ``[-1, 1]``.
+            action: ``[N, 2]`` actions in ``[-1, 1]`` (clipped): (left, right) wheel commands,
+                or (turn, speed) in ``dv`` mode.
 
         Returns:
             The new ``[N, 3]`` poses (a transposed view of a ``[3, N]`` tensor), heading
             wrapped to ``[-pi, pi)``.
         """
-        left, right = action.clamp(-1.0, 1.0).unbind(-1)
-        forward = (left + right) * (0.5 * self.speed)
-        turn = (right - left) * self.turn_scale
+        first, second = action.clamp(-1.0, 1.0).unbind(-1)
+        if self.action == "dv":  # v_r - v_l = -2 pi turn, (v_l + v_r) / 2 = speed
+            forward = second * self.speed
+            turn = first * (-2.0 * math.pi * self.turn_scale)
+        else:
+            forward = (first + second) * (0.5 * self.speed)
+            turn = (second - first) * self.turn_scale
         x, y, theta = pose.unbind(-1)
         for _ in range(self.substeps):
             new_theta = theta + turn

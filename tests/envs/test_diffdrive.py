@@ -13,8 +13,9 @@ from agrl.envs.plotting import save_trajectories_png
 
 @pytest.mark.parametrize("num_envs", [1, 64])
 @pytest.mark.parametrize("lasers", [0, 6])
-def test_check_env_specs(num_envs, lasers):
-    check_env_specs(DiffDriveEnv(num_envs=num_envs, lasers=lasers, seed=0))
+@pytest.mark.parametrize("action", ["wheels", "dv"])
+def test_check_env_specs(num_envs, lasers, action):
+    check_env_specs(DiffDriveEnv(num_envs=num_envs, lasers=lasers, action=action, seed=0))
 
 
 def test_observation_and_keys_at_start():
@@ -40,6 +41,45 @@ def test_kinematics_straight_turn_and_time_limit():
     assert td["truncated"].all() and td["done"].all() and not td["terminated"].any()
 
 
+@pytest.mark.parametrize(
+    ("action", "turn_per_step", "travel_per_step"),
+    # wheels: (v_r - v_l) / 40 per move, 5 moves; dv: (v_l, v_r) = (pi turn + speed,
+    # -pi turn + speed), so a full turn is 5 * 2 pi / 40 = pi / 4 rad, clockwise.
+    [("wheels", 0.25, 5.0), ("dv", -math.pi / 4, 5.0)],
+)
+def test_the_turn_and_travel_of_one_step_in_each_action_mode(
+    action, turn_per_step, travel_per_step
+):
+    env = DiffDriveEnv(num_envs=3, action=action)
+    assert env.action_mode == action
+    td = env.reset()
+    full_turn = [-1.0, 1.0] if action == "wheels" else [1.0, 0.0]
+    full_ahead = [1.0, 1.0] if action == "wheels" else [0.0, 1.0]
+    full_back = [-1.0, -1.0] if action == "wheels" else [0.0, -1.0]
+    td["action"] = torch.tensor([full_turn, full_ahead, full_back])
+    state = env.step(td)["next", "state"]
+    assert torch.allclose(state[0], torch.tensor([500.0, 500.0, turn_per_step]))
+    assert torch.allclose(state[1], torch.tensor([500.0 + travel_per_step, 500.0, 0.0]))
+    assert torch.allclose(state[2], torch.tensor([500.0 - travel_per_step, 500.0, 0.0]))
+
+
+def test_a_u_turn_takes_4_steps_in_dv_mode_and_13_with_wheels():
+    for action, turn, steps in (("dv", [1.0, 0.0], 4), ("wheels", [1.0, -1.0], 13)):
+        env = DiffDriveEnv(num_envs=1, action=action)
+        td = env.reset()
+        for _ in range(steps - 1):
+            td["action"] = torch.tensor([turn])
+            td = env.step(td)["next"]
+            assert td["state"][0, 2].abs() < math.pi - 1e-3
+        td["action"] = torch.tensor([turn])
+        assert env.step(td)["next", "state"][0, 2].abs() >= math.pi - 1e-3 - 0.25
+
+
+def test_an_unknown_action_mode_is_a_clear_error():
+    with pytest.raises(ValueError, match="action must be one of"):
+        DiffDriveEnv(action="joystick")
+
+
 def _boundary_obstacle_points(env: DiffDriveEnv) -> np.ndarray:
     obstacles = env.grid.obstacles
     free = ~obstacles
@@ -53,8 +93,9 @@ def _boundary_obstacle_points(env: DiffDriveEnv) -> np.ndarray:
 
 
 @pytest.mark.parametrize("map_name", ["dots", "maze"])
-def test_walls_are_never_crossed_over_1e5_random_steps(map_name):
-    env = DiffDriveEnv(num_envs=1000, map=map_name, max_steps=100, seed=1)
+@pytest.mark.parametrize("action", ["wheels", "dv"])
+def test_walls_are_never_crossed_over_1e5_random_steps(map_name, action):
+    env = DiffDriveEnv(num_envs=1000, map=map_name, max_steps=100, action=action, seed=1)
     generator = torch.Generator().manual_seed(1)
     # start all over the reachable space so that many robots meet walls
     xy = env.sample_valid_goals(1000, generator)
