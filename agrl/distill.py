@@ -57,8 +57,8 @@ from agrl.evaluate import (
     POLICY_GOAL,
     EvalResult,
     Evaluator,
-    make_goal_env,
     make_planner,
+    make_stage_goal_env,
     waypoint_options,
 )
 from agrl.explore import ARCHIVE_DIR
@@ -73,7 +73,7 @@ from agrl.modules import (
     make_td3_actor_critic,
 )
 from agrl.modules.actor_critic import single_action_spec
-from agrl.seeding import seed_torch, stream_generator, stream_seed
+from agrl.seeding import seed_torch, stream_generator
 
 STUDENT_FILE = "student.pt"
 DISTILL_CSV = "distill.csv"
@@ -303,13 +303,7 @@ def run_distill(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) ->
         )
     goal_model = load_goal_model(run_dir / GOAL_MODEL_FILE, device=cfg.device)
     seed_torch(cfg.seed, "distill")
-    env = make_goal_env(
-        cfg,
-        goal_model,
-        options.num_envs,
-        env_seed=stream_seed(cfg.seed, "distill", "env"),
-        goal_seed=stream_seed(cfg.seed, "distill", "goals"),
-    )
+    env = make_stage_goal_env(cfg, goal_model, options.num_envs, "distill")
     archive = CellArchive.load(run_dir / ARCHIVE_DIR)
     start_states(cfg, archive, env, setting="distill.start")
     teacher = _teacher(cfg, run_dir, env, archive)

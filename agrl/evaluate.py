@@ -23,12 +23,13 @@ from agrl.factories import make_env
 from agrl.modules import (
     ArchivePlanner,
     GoalModel,
+    GoalSampler,
     GoalTransform,
     RobotFrameGoal,
     WaypointGoals,
     reconstruction_distances,
 )
-from agrl.seeding import spawn_seeds
+from agrl.seeding import spawn_seeds, stream_seed
 
 POLICY_GOAL = "policy_goal"  # the goal code as the actor and critics see it
 
@@ -81,13 +82,21 @@ def make_goal_env(
     env_seed: int,
     goal_seed: int,
     waypoints: WaypointGoals | None = None,
+    sampler: GoalSampler | None = None,
 ) -> TransformedEnv:
     """The env of ``cfg`` with the goal transform of ``cfg.reward`` over ``goal_model`` (then
     ``waypoints``, when given, and, when ``env.robot_frame_goal``, the decoded goal in the
     robot frame in the observation). ``env_seed`` seeds the env (start states, random
-    actions), ``goal_seed`` the goal transform's sampler: two independent streams."""
+    actions), ``goal_seed`` the goal transform's sampler: two independent streams. Training goals
+    come from ``sampler`` (default: the goal model's prior)."""
     env = make_env(cfg.env, num_envs, cfg.device, seed=env_seed)
-    goals = GoalTransform(goal_model, cfg.reward, seed=goal_seed, sigma2=cfg.reward_sigma2)
+    goals = GoalTransform(
+        goal_model,
+        cfg.reward,
+        seed=goal_seed,
+        sigma2=cfg.reward_sigma2,
+        sampler=sampler,
+    )
     transforms = [goals, *([waypoints] if waypoints is not None else []), _policy_goal(goal_model)]
     if cfg.env.get("robot_frame_goal", False):
         # In the heading frame of envs that declare a pose with a heading (the mobile robot);
@@ -101,6 +110,25 @@ def make_goal_env(
             )
         )
     return TransformedEnv(env, Compose(*transforms))
+
+
+def make_stage_goal_env(
+    cfg: DictConfig,
+    goal_model: GoalModel,
+    num_envs: int,
+    stage: str,
+    sampler: GoalSampler | None = None,
+) -> TransformedEnv:
+    """:func:`make_goal_env` with the env and the goal sampler seeded from ``stage``'s
+    ``"env"`` and ``"goals"`` streams of the run's seed (:mod:`agrl.seeding`)."""
+    return make_goal_env(
+        cfg,
+        goal_model,
+        num_envs,
+        env_seed=stream_seed(cfg.seed, stage, "env"),
+        goal_seed=stream_seed(cfg.seed, stage, "goals"),
+        sampler=sampler,
+    )
 
 
 def _policy_goal(goal_model: GoalModel) -> ObservationNorm:

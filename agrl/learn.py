@@ -33,6 +33,7 @@ from typing import Any
 import matplotlib.pyplot as plt
 import torch
 from omegaconf import DictConfig, OmegaConf
+from tensordict import TensorDictBase
 from tensordict.utils import NestedKey
 from torchrl.collectors import Collector
 from torchrl.data import HERReplayBuffer, LazyTensorStorage, TensorDictReplayBuffer
@@ -48,8 +49,8 @@ from agrl.evaluate import (
     EvalResult,
     Evaluator,
     TargetReconstruction,
-    make_goal_env,
     make_planner,
+    make_stage_goal_env,
     waypoint_options,
 )
 from agrl.explore import ARCHIVE_DIR
@@ -61,6 +62,7 @@ from agrl.modules import (
     TD3Update,
     load_goal_model,
     make_exploration_policy,
+    make_goal_sampler,
     make_td3_actor_critic,
 )
 from agrl.modules._checksum import sha256_file
@@ -87,6 +89,8 @@ METRIC_NAMES = (
     "train/loss_actor",
     "train/q_value",
     "train/reward",
+    "train/goal_valid",
+    "train/reward_sigma2",
     "charts/SPS",
 )
 WAYPOINT_METRIC_NAMES = tuple(
@@ -109,11 +113,13 @@ class Progress:
 
 
 def _archive(cfg: DictConfig, run_dir: Path) -> CellArchive | None:
-    """The exploration archive, when training starts, guided episodes or evaluation
+    """The exploration archive, when training starts or goals, guided episodes or evaluation
     waypoints need it."""
     if cfg.learn.start not in ("fixed", "archive"):
         raise ValueError(f"learn.start={cfg.learn.start!r}: expected 'fixed' or 'archive'")
-    needed = cfg.learn.start == "archive" or cfg.learn.guide_fraction > 0
+    needed = (
+        cfg.learn.start == "archive" or cfg.learn.goals != "prior" or cfg.learn.guide_fraction > 0
+    )
     if not needed and waypoint_options(cfg) is None:
         return None
     return CellArchive.load(run_dir / ARCHIVE_DIR)
@@ -209,6 +215,51 @@ def _make_buffer(
         batch_size=learn.batch_size,
     )
     return buffer, list(dict.fromkeys([*loss_keys, *relabeler.keys]))
+
+
+class RewardTemperature:
+    """The exp reward's temperature schedule: ``reward_sigma2`` times ``learn.sigma2_decay``
+    every ``learn.sigma2_decay_episodes`` training episodes (the original code's annealing;
+    a decay of 1 keeps it constant).
+
+    While it anneals, the rewards of sampled transitions are recomputed with the current
+    temperature from their stored achieved goal and code (as the original rescales its
+    stored rewards), so old transitions never carry a stale reward.
+    """
+
+    def __init__(self, cfg: DictConfig, env: Any) -> None:
+        self.base = float(cfg.reward_sigma2)
+        self.decay = float(cfg.learn.sigma2_decay)
+        self.period = int(cfg.learn.sigma2_decay_episodes)
+        self.episode_steps = int(env.base_env.max_steps)
+        self.goal = GoalRelabeler(env).goal
+
+    @property
+    def anneals(self) -> bool:
+        return self.decay != 1.0
+
+    @property
+    def keys(self) -> list[NestedKey]:
+        """What a transition must keep for its reward to be recomputed."""
+        return ["goal", ("next", "achieved_goal")] if self.anneals else []
+
+    def sigma2(self, frames: int) -> float:
+        """The temperature after ``frames`` training env steps (whole episodes)."""
+        return self.base * self.decay ** (frames // self.episode_steps // self.period)
+
+    def update(self, frames: int) -> float:
+        """Sets the goal transform's temperature for the episodes after ``frames``."""
+        self.goal.sigma2 = self.sigma2(frames)
+        return self.goal.sigma2
+
+    def fresh(self, batch: TensorDictBase) -> TensorDictBase:
+        """``batch`` with its rewards recomputed at the current temperature (when annealing)."""
+        if self.anneals:
+            reward = self.goal.compute_reward(
+                batch.get(("next", "achieved_goal")), batch.get("goal")
+            )
+            batch.set(("next", "reward"), reward)
+        return batch
 
 
 def _mean_losses(losses: list) -> dict[str, float]:
@@ -317,14 +368,14 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
     learn = cfg.learn
     goal_model = load_goal_model(run_dir / GOAL_MODEL_FILE, device=cfg.device)
     seed_torch(cfg.seed, "learn")
-    env = make_goal_env(
-        cfg,
-        goal_model,
-        learn.num_envs,
-        env_seed=stream_seed(cfg.seed, "learn", "env"),
-        goal_seed=stream_seed(cfg.seed, "learn", "goals"),
-    )
     archive = _archive(cfg, run_dir)
+    sampler = make_goal_sampler(
+        learn.goals,
+        goal_model,
+        archive.goals if archive is not None else None,
+        seed=stream_seed(cfg.seed, "learn", "prior_fit"),
+    )
+    env = make_stage_goal_env(cfg, goal_model, learn.num_envs, "learn", sampler)
     start_states(cfg, archive, env)
     observation_dim = env.observation_spec["observation"].shape[-1]
     actor, critic = make_td3_actor_critic(
@@ -356,7 +407,9 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
         critic_lr=learn.critic_lr,
         loss_function=learn.loss_function,
     )
+    temperature = RewardTemperature(cfg, env)
     buffer, stored_keys = _make_buffer(cfg, env, update.loss.in_keys)
+    stored_keys = list(dict.fromkeys([*stored_keys, *temperature.keys]))
     guide = _guide(cfg, env, policy, archive)
     # One episode per robot per batch, every batch starting with a reset of all robots: the
     # batch boundaries are then exact checkpoint points.
@@ -440,15 +493,23 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
     bar = tqdm(
         total=learn.env_steps, initial=progress.frames, desc="learn", unit="step", mininterval=1.0
     )
+    temperature.update(progress.frames)
     tic = time.perf_counter()
     for batch in collector:
         progress.frames += batch.numel()
         buffer.extend(batch.select(*stored_keys).reshape(-1))
         policy[-1].step(batch.numel())
-        train = {"train/reward": float(batch["next", "reward"].mean())}
+        train = {
+            "train/reward": float(batch["next", "reward"].mean()),
+            "train/goal_valid": float(
+                env.base_env.is_valid_goal(batch["goal_state"][:, 0]).float().mean()
+            ),
+            "train/reward_sigma2": temperature.goal.sigma2,  # of this batch's episodes
+        }
+        temperature.update(progress.frames)  # for the next episodes and the updates below
         if progress.frames > learn.warmup_frames:
             steps = round(learn.updates_per_step * batch.numel())
-            losses = [update(buffer.sample()) for _ in range(steps)]
+            losses = [update(temperature.fresh(buffer.sample())) for _ in range(steps)]
             progress.updates += steps
             train.update(_mean_losses(losses))
         elapsed = time.perf_counter() - tic

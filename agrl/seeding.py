@@ -27,8 +27,8 @@ import torch
 # Each stage's consumers of randomness: the names stream_seed accepts.
 STREAMS: dict[str, tuple[str, ...]] = {
     "explore": ("torch", "collector", "uniform"),
-    "discover": ("torch", "fit", "metrics", "figure"),
-    "learn": ("torch", "env", "goals", "guide"),
+    "discover": ("torch", "fit", "metrics", "figure", "prior_fit"),
+    "learn": ("torch", "env", "goals", "guide", "prior_fit"),
     "distill": ("torch", "env", "goals", "dagger"),
 }
 

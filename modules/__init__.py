@@ -31,6 +31,12 @@ from agrl.modules.goal_model_registry import GOAL_MODEL_KINDS as GOAL_MODEL_KIND
 from agrl.modules.goal_model_registry import build_goal_model as build_goal_model
 from agrl.modules.goal_model_training import EpochMetrics as EpochMetrics
 from agrl.modules.goal_model_training import fit_goal_model as fit_goal_model
+from agrl.modules.goal_samplers import GOAL_SAMPLERS as GOAL_SAMPLERS
+from agrl.modules.goal_samplers import GoalSampler as GoalSampler
+from agrl.modules.goal_samplers import MixturePrior as MixturePrior
+from agrl.modules.goal_samplers import PosteriorGoals as PosteriorGoals
+from agrl.modules.goal_samplers import PriorGoals as PriorGoals
+from agrl.modules.goal_samplers import make_goal_sampler as make_goal_sampler
 from agrl.modules.goal_transform import GoalTransform as GoalTransform
 from agrl.modules.identity_goal_model import IdentityGoalModel as IdentityGoalModel
 from agrl.modules.normalizer import Standardizer as Standardizer

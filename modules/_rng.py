@@ -61,3 +61,12 @@ def generator_on(device: torch.device, generator: torch.Generator | None) -> tor
         return generator
     seed = int(torch.randint(0, 2**62, (1,), generator=generator, device=generator.device))
     return torch.Generator(device=device).manual_seed(seed)
+
+
+def multinomial(
+    weights: torch.Tensor, n: int, *, generator: torch.Generator | None, device: torch.device
+) -> torch.Tensor:
+    """``n`` indices drawn with replacement with probabilities ``weights`` ``[k]``."""
+    draw_on = weights.device if generator is None else generator.device
+    picks = torch.multinomial(weights.to(draw_on), n, replacement=True, generator=generator)
+    return picks.to(device)

@@ -1,4 +1,5 @@
-"""Quality of a trained goal model: reconstruction, KL, and feasibility of its prior.
+"""Quality of a trained goal model: reconstruction, KL, and feasibility of its prior (and of
+its posterior's samples of the data).
 
 Feasibility is the question that matters before hours of RL: when the learning stage
 samples a code from the prior and decodes it, is the target a state the robot can be in?
@@ -15,6 +16,7 @@ import torch
 
 from agrl.modules.coverage import cell_weights
 from agrl.modules.goal_model import GoalModel, check_goal_batch, check_positive_int
+from agrl.modules.goal_samplers import GoalSampler, MixturePrior, PosteriorGoals, PriorGoals
 from agrl.modules.vae import GaussianVAE
 
 
@@ -53,6 +55,14 @@ class GoalModelMetrics:
             data point and the decoder mean of its code.
         kl: mean ``KL[q(z|s) || p(z)]`` over the data in nats, ``None`` for models without
             a Gaussian posterior (VQ-VAE, identity).
+        posterior_feasibility: fraction of valid goals among the decoder means of codes drawn
+            from the encoder's posterior of data points drawn uniformly (the training goals
+            of ``learn.goals=posterior``), as many as the prior samples.
+        learned_prior_feasibility: the same for codes of a :class:`MixturePrior` fitted to
+            the data (``learn.goals=learned_prior``); ``None`` for models without continuous
+            codes.
+        learned_prior_coverage: the share of the valid space its decoded samples cover
+            (as ``coverage``); ``None`` likewise.
     """
 
     n_prior_samples: int
@@ -62,6 +72,9 @@ class GoalModelMetrics:
     archive_recall: float
     reconstruction_error: float
     kl: float | None
+    posterior_feasibility: float
+    learned_prior_feasibility: float | None
+    learned_prior_coverage: float | None
 
 
 @torch.no_grad()
@@ -141,16 +154,21 @@ def goal_model_metrics(
     check_positive_int(num_cells, "env.num_coverage_cells")
     goals = check_goal_batch(goal_features, model.goal_dim).to(model.device, model.dtype)
 
-    decoded, _ = model.decode(model.sample_prior(n_samples, generator))
-    valid = _env_answer(env.is_valid_goal(decoded), n_samples, torch.bool, "is_valid_goal")
-    sample_bins = _occupied(env, decoded, num_cells)
+    prior_valid, sample_bins = _decoded_quality(PriorGoals(model), env, n_samples, generator)
     archive_bins = _occupied(env, goals, num_cells)
     # Bins weighted by their share of the valid space, as in agrl.modules.measure_coverage.
     weights = cell_weights(env).to(sample_bins.device)
     archive_share = float(weights[archive_bins].sum())
+    posterior_valid, _ = _decoded_quality(PosteriorGoals(model, goals), env, n_samples, generator)
+    learned_feasibility = learned_coverage = None
+    if model.kind == "vae":
+        learned = MixturePrior(model, goals, seed=_seed_from(generator))
+        learned_valid, learned_bins = _decoded_quality(learned, env, n_samples, generator)
+        learned_feasibility = float(learned_valid.float().mean())
+        learned_coverage = float(weights[learned_bins].sum())
     return GoalModelMetrics(
         n_prior_samples=n_samples,
-        feasibility=float(valid.float().mean()),
+        feasibility=float(prior_valid.float().mean()),
         coverage=float(weights[sample_bins].sum()),
         archive_coverage=archive_share,
         archive_recall=(
@@ -160,7 +178,26 @@ def goal_model_metrics(
         ),
         reconstruction_error=reconstruction_error(model, goals),
         kl=kl_to_prior(model, goals),
+        posterior_feasibility=float(posterior_valid.float().mean()),
+        learned_prior_feasibility=learned_feasibility,
+        learned_prior_coverage=learned_coverage,
     )
+
+
+def _seed_from(generator: torch.Generator | None) -> int:
+    """A seed drawn from ``generator`` (for a part seeded by an integer: scikit-learn's EM)."""
+    device = torch.device("cpu") if generator is None else generator.device
+    return int(torch.randint(0, 2**31 - 1, (), generator=generator, device=device))
+
+
+def _decoded_quality(
+    sampler: GoalSampler, env: GoalSpaceGeometry, n_samples: int, generator
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Whether each of ``n_samples`` decoded codes of ``sampler`` is valid ``[n]``, and the
+    coverage bins they occupy ``[num_cells]``."""
+    decoded, _ = sampler.model.decode(sampler.sample(n_samples, generator))
+    valid = _env_answer(env.is_valid_goal(decoded), n_samples, torch.bool, "is_valid_goal")
+    return valid, _occupied(env, decoded, env.num_coverage_cells)
 
 
 def _occupied(env: GoalSpaceGeometry, goals: torch.Tensor, num_cells: int) -> torch.Tensor:

@@ -122,6 +122,17 @@ class GoalModel(nn.Module, abc.ABC):
     def sample_prior(self, n: int, generator: torch.Generator | None = None) -> torch.Tensor:
         """``n`` codes from the model's prior, ``[n, code_dim]``."""
 
+    def sample_posterior(
+        self, goal_features: torch.Tensor, generator: torch.Generator | None = None
+    ) -> torch.Tensor:
+        """A code of each of goal features ``[..., goal_dim]`` drawn from the encoder's
+        posterior ``q(z|s)``, ``[..., code_dim]``.
+
+        The default is the deterministic :meth:`encode` (a VQ-VAE's code, the identity's
+        target); models with a stochastic encoder draw from it.
+        """
+        return self.encode(goal_features)
+
     @property
     def device(self) -> torch.device:
         """Device of the model's buffers and parameters."""

@@ -1,9 +1,11 @@
 """Goal sampling and goal-conditioned rewards as a TorchRL transform (paper section IV-C).
 
-At every (partial) reset the transform draws a goal code from the goal model's prior and
-holds it for the whole episode; at every step it rewards the state reached against that
-goal. The policy sees the code under ``"goal"``; the decoded target (goal-feature units)
-rides along under ``"goal_state"`` for logging, evaluation and policy features.
+At every (partial) reset the transform draws a goal code, from the goal model's prior (the
+paper's text) or from the encoder's posterior of a uniformly drawn explored state (the
+original code's), and holds it for the whole episode; at every step it rewards the state
+reached against that goal. The policy sees the code under ``"goal"``; the decoded target
+(goal-feature units) rides along under ``"goal_state"`` for logging, evaluation and policy
+features.
 """
 
 from __future__ import annotations
@@ -17,9 +19,10 @@ from torchrl.data import Composite, TensorSpec, Unbounded
 from torchrl.envs import Transform
 
 from agrl.modules.goal_model import GoalModel
+from agrl.modules.goal_samplers import GoalSampler, PriorGoals
 
 #: Reward names accepted by :class:`GoalTransform`.
-REWARDS = ("mse", "log", "exp")
+REWARDS = ("mse", "log", "exp", "distance")
 
 
 class GoalTransform(Transform):
@@ -27,11 +30,12 @@ class GoalTransform(Transform):
 
     Keys written:
 
-    - at reset, for the reset sub-envs: ``"goal"`` (a code drawn from
-      ``goal_model.sample_prior``, spec ``goal_model.code_spec``: a latent, a one-hot or a
-      raw target) and ``"goal_state"`` (its decoded mean, goal-feature units). Sub-envs that
-      are not reset keep theirs: TorchRL's partial-reset merge keeps their entries of the
-      tensordict given to ``reset``;
+    - at reset, for the reset sub-envs: ``"goal"`` (a code drawn from ``sampler``: by
+      default the goal model's prior, see :mod:`agrl.modules.goal_samplers`; spec
+      ``goal_model.code_spec``: a latent, a one-hot or a raw target) and ``"goal_state"``
+      (its decoded mean, goal-feature units). Sub-envs that are not reset keep theirs:
+      TorchRL's partial-reset merge keeps their entries of the tensordict given to
+      ``reset``;
     - at each step: ``"goal"`` and ``"goal_state"`` copied into ``"next"`` (fixed for the
       episode) and ``"reward"`` ``[*batch, 1]`` from ``("next", "achieved_goal")`` and the
       code (see :meth:`compute_reward`), replacing the env's own reward.
@@ -53,7 +57,9 @@ class GoalTransform(Transform):
     - ``"log"``: ``log q(achieved_goal | z)`` under the decoder's diagonal Gaussian
       (paper eq. 6, :meth:`GoalModel.log_prob`);
     - ``"exp"``: ``exp(-||achieved_goal - mu_s(z)|| / sigma2)`` in goal-feature units (the
-      original code's bounded form; :attr:`sigma2` can be changed between episodes).
+      original code's bounded form; :attr:`sigma2` can be changed between episodes);
+    - ``"distance"``: ``-||achieved_goal - mu_s(z)||`` in goal-feature units (the original
+      code's reward on the arm: the joint-space distance).
 
     The goals come from the transform's own ``torch.Generator`` (CPU; goal models draw on it
     and move the codes to their device). Its state is part of the transform's
@@ -63,10 +69,12 @@ class GoalTransform(Transform):
     Args:
         goal_model: a fitted :class:`~agrl.modules.GoalModel` whose ``goal_dim`` matches the
             env's ``"achieved_goal"``; it becomes a submodule (moves with the env).
-        reward: ``"mse"``, ``"log"`` or ``"exp"``.
+        reward: ``"mse"``, ``"log"``, ``"exp"`` or ``"distance"``.
         seed: seed of the goal generator; ``None`` draws one from torch's global generator,
             so ``torch.manual_seed`` alone makes a run reproducible.
         sigma2: temperature of the ``"exp"`` reward, goal-feature units.
+        sampler: where training goals come from (a
+            :class:`~agrl.modules.GoalSampler` of ``goal_model``); ``None``: its prior.
         achieved_goal_key: key of the goal features written by the env.
         goal_key: key of the goal code.
         goal_state_key: key of the decoded target.
@@ -98,6 +106,7 @@ class GoalTransform(Transform):
         *,
         seed: int | None = None,
         sigma2: float = 100.0,
+        sampler: GoalSampler | None = None,
         achieved_goal_key: NestedKey = "achieved_goal",
         goal_key: NestedKey = "goal",
         goal_state_key: NestedKey = "goal_state",
@@ -117,8 +126,18 @@ class GoalTransform(Transform):
         self.goal_key = goal_key
         self.goal_state_key = goal_state_key
         self.reward_key = reward_key
+        self.sampler = PriorGoals(goal_model) if sampler is None else sampler
         self.generator = torch.Generator()
         self.set_seed(seed)
+
+    @property
+    def sampling(self) -> str:
+        """Where training goals come from: the sampler's name (``"prior"``, ...)."""
+        return self.sampler.name
+
+    def sample_goals(self, n: int) -> torch.Tensor:
+        """``n`` training goal codes ``[n, code_dim]`` from the transform's generator."""
+        return self.sampler.sample(n, self.generator)
 
     def set_seed(self, seed: int | None = None) -> int:
         """Reseeds the goal generator (``None``: a seed from torch's global generator).
@@ -156,6 +175,8 @@ class GoalTransform(Transform):
             return -(model.normalize(achieved_goal) - target).pow(2).sum(-1, keepdim=True)
         target, _ = model.decode(goal)
         distance = torch.linalg.vector_norm(achieved_goal - target, dim=-1, keepdim=True)
+        if self.reward == "distance":
+            return -distance
         return torch.exp(-distance / self.sigma2)
 
     @torch.no_grad()
@@ -170,8 +191,7 @@ class GoalTransform(Transform):
             # One draw per sub-env, reset or not, keeps the generator's stream independent
             # of which sub-envs end when; TorchRL's partial-reset merge discards the rest.
             batch = tensordict_reset.batch_size
-            goal = self.goal_model.sample_prior(batch.numel(), self.generator)
-            goal = goal.reshape(*batch, self.goal_model.code_dim)
+            goal = self.sample_goals(batch.numel()).reshape(*batch, self.goal_model.code_dim)
         else:
             goal_state = tensordict.get(self.goal_state_key, None)
         goal = goal.to(achieved_goal.device)

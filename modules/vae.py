@@ -169,6 +169,13 @@ class GaussianVAE(GoalModel):
             (int(n), self.latent_dim), generator=generator, device=self.device, dtype=self.dtype
         )
 
+    def sample_posterior(
+        self, goal_features: torch.Tensor, generator: torch.Generator | None = None
+    ) -> torch.Tensor:
+        """``z = mu(s) + sigma(s) eps``: a draw from ``q(z|s)`` (the original code's training
+        goals: near an explored state, where the prior's samples may fall anywhere)."""
+        return gaussian_sample(*self.posterior(goal_features), generator=generator)
+
     def kl_to_prior(self, goal_features: torch.Tensor) -> torch.Tensor:
         """``KL[q(z|s) || N(0, I)]`` per goal, in nats: ``[...]``."""
         return kl_to_standard_normal(*self.posterior(goal_features))

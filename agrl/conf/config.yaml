@@ -1,6 +1,7 @@
 # agrl's main config: `agrl <stage> [group=choice] [key=value]` (Hydra overrides).
 defaults:
   - reward: mse                # mse: -||s - mu_s(z)||^2 (paper eq. 7) | log: log q(s|z) (eq. 6)
+                               # | distance: -||s - mu_s(z)|| (the original code's on the arm)
                                # | exp: exp(-||s - mu_s(z)|| / reward_sigma2) (the original code's)
   - env: diffdrive_dots        # diffdrive_dots | diffdrive_maze | diffdrive_alley | arm_capsule
                                # (the arm's default reward is exp: agrl/conf/env/arm_capsule.yaml)
@@ -15,6 +16,10 @@ defaults:
   # Per-robot learning recipes of a reward (the mse reward's on `dots`), when they exist;
   # `~tuning_reward` on the command line leaves them out (the paper's TD3 settings).
   - optional tuning_reward: ${env}_${goal_space}_${reward}
+  # Named settings of a whole experiment, chosen on the command line and applied last:
+  # paper | original (the paper's text / its authors' code, mobile robot) | paper_arm |
+  # original_arm; agrl/conf/experiment/ says where each setting comes from.
+  - experiment: null
 
 reward_sigma2: 100.0           # temperature of the exp reward, goal-feature units
 recipe: adhoc                  # the experiment this run belongs to (recipes set it; wandb group)

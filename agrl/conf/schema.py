@@ -29,7 +29,9 @@ from typing import Any, Literal, Union
 from omegaconf import DictConfig, OmegaConf
 
 from agrl.distill import TEACHER_CHOICES
+from agrl.envs import ACTION_MODES
 from agrl.learn import START_CHOICES
+from agrl.modules import GOAL_SAMPLERS
 from agrl.modules.cell_selection import SELECTORS
 from agrl.modules.gaussian_mlp import ACTIVATIONS
 from agrl.modules.goal_transform import REWARDS
@@ -88,7 +90,8 @@ class DiffDriveConfig(_EnvStageConfig):
     substeps: int = _bounded(1, ge=1)
     robot_radius: float = _bounded(1.0, gt=0)
     wheel_separation: float = _bounded(1.0, gt=0)
-    max_wheel_speed: float = _bounded(1.0, gt=0)
+    max_wheel_speed: float = _bounded(1.0, gt=0, le=5)
+    action: Literal[ACTION_MODES] = "wheels"
     lasers: int = _bounded(0, ge=0)
     laser_fov: float = _bounded(1.0, gt=0, le=360)
     laser_range: float = _bounded(1.0, gt=0)
@@ -204,6 +207,7 @@ class JointConfig:
 class LearnConfig:
     env_steps: int = _bounded(1, ge=1)
     num_envs: int = _bounded(1, ge=1)
+    goals: Literal[GOAL_SAMPLERS] = "prior"
     start: Literal[START_CHOICES] = "fixed"
     warmup_frames: int = _bounded(0, ge=0)
     updates_per_step: float = _bounded(0.0, ge=0)
@@ -213,6 +217,8 @@ class LearnConfig:
     her_ratio: float = _bounded(0.0, ge=0, le=1)
     her_strategy: Literal[HER_STRATEGIES] = "future"
     guide_fraction: float = _bounded(0.0, ge=0, le=1)
+    sigma2_decay: float = _bounded(1.0, gt=0, le=1)
+    sigma2_decay_episodes: int = _bounded(1, ge=1)
     gamma: float = _bounded(0.0, ge=0, le=1)
     tau: float = _bounded(1.0, gt=0, le=1)
     policy_noise: float = _bounded(0.0, ge=0)

@@ -248,3 +248,56 @@ def test_archive_starts_skip_the_poses_an_obstacle_blind_exploration_archived(
     archive.save(blind / "archive")
     with pytest.raises(ValueError, match="none of the archive's 400 states is a valid start"):
         run_learn(cfg, blind)
+
+
+@pytest.mark.parametrize("goals", ["prior", "posterior"])
+def test_training_goals_from_the_prior_or_the_posterior(
+    room_run, open_room, compose_config, tmp_path, monkeypatch, goals
+):
+    from agrl import learn
+    from agrl.artifacts import read_csv
+    from agrl.modules import GoalTransform
+
+    sampled = []
+    original = GoalTransform.sample_goals
+
+    def sample_goals(self, n):
+        codes = original(self, n)
+        sampled.append((self.sampling, codes))
+        return codes
+
+    monkeypatch.setattr(GoalTransform, "sample_goals", sample_goals)
+    run_dir = _copy(room_run, tmp_path)
+    cfg = compose_config(*open_room, "learn.env_steps=1920", f"learn.goals={goals}")
+    learn.run_learn(cfg, run_dir)
+    assert sampled and {sampling for sampling, _ in sampled} == {goals}
+    rows = read_csv(run_dir / "metrics.csv")
+    assert 0.0 <= float(rows[-1]["train/goal_valid"]) <= 1.0
+    if goals == "posterior":  # codes of archive states: every decoded goal lies in the room
+        assert float(rows[-1]["train/goal_valid"]) > 0.9
+
+
+def test_the_exp_reward_anneals_and_sampled_rewards_follow(
+    room_run, open_room, compose_config, tmp_path
+):
+    from agrl import learn
+    from agrl.artifacts import read_csv
+    from agrl.evaluate import make_stage_goal_env
+
+    # 32 robots x 30 steps: each batch is 32 episodes; halve sigma2 every 32 episodes.
+    overrides = ["reward=exp", "learn.sigma2_decay=0.5", "learn.sigma2_decay_episodes=32"]
+    cfg = compose_config(*open_room, *overrides, "learn.env_steps=3840", "learn.eval_every=960")
+    env = make_stage_goal_env(cfg, load_goal_model(room_run / "goal_model.pt"), 4, "learn")
+    temperature = learn.RewardTemperature(cfg, env)
+    assert [temperature.sigma2(f) for f in (0, 959, 960, 1920, 2880)] == [100, 100, 50, 25, 12.5]
+    td = env.rollout(3)
+    temperature.update(1920)
+    fresh = temperature.fresh(td.clone())
+    distance = (td["next", "achieved_goal"] - td["goal_state"]).norm(dim=-1, keepdim=True)
+    assert torch.allclose(fresh["next", "reward"], torch.exp(-distance / 25.0), atol=1e-5)
+    assert torch.allclose(td["next", "reward"], torch.exp(-distance / 100.0), atol=1e-5)
+
+    run_dir = _copy(room_run, tmp_path)
+    learn.run_learn(cfg, run_dir)
+    rows = read_csv(run_dir / "metrics.csv")
+    assert [float(r["train/reward_sigma2"]) for r in rows] == [100.0, 50.0, 25.0, 12.5]

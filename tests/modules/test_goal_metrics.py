@@ -56,6 +56,16 @@ def test_hand_made_case_has_the_expected_numbers():
     assert metrics.archive_recall == pytest.approx(2 / 4)  # bins 0 and 2 are shared
     assert metrics.reconstruction_error == pytest.approx(0.0, abs=1e-6)
     assert metrics.kl is None
+    assert metrics.posterior_feasibility == 1.0  # the identity's posterior: archive points
+
+
+def test_posterior_feasibility_counts_the_valid_decoded_posterior_samples():
+    archive = torch.cat((ARCHIVE, torch.tensor([[0.8, 0.8]])))  # one invalid point in five
+    model = FixedPrior(2, normalize=False)
+    metrics = goal_model_metrics(
+        model, HalfSquare(), archive, n_samples=5000, generator=torch.Generator().manual_seed(0)
+    )
+    assert metrics.posterior_feasibility == pytest.approx(4 / 5, abs=0.02)
 
 
 def test_uniform_prior_over_the_square_is_half_feasible():

@@ -181,6 +181,8 @@ def test_rewards_by_hand():
     assert torch.allclose(log, torch.tensor([[expected]]))
     exp = GoalTransform(model, "exp", sigma2=4.0).compute_reward(achieved, latent)
     assert torch.allclose(exp, torch.tensor([[math.exp(-2.0 / 4.0)]]))
+    distance = GoalTransform(model, "distance").compute_reward(achieved, latent)
+    assert torch.allclose(distance, torch.tensor([[-2.0]]))  # (3, 6) to (1, 6)
     one_hot = torch.eye(3)  # centres (0, 0), (1, -1), (-2, 0.5) in the normalised space
     mse = GoalTransform(OneHotModel(), "mse").compute_reward(achieved.expand(3, 2), one_hot)
     assert torch.allclose(mse, torch.tensor([[-2.0], [-4.0], [-9.25]]))
@@ -189,7 +191,7 @@ def test_rewards_by_hand():
     assert torch.allclose(mse, torch.tensor([[-2.0]]))
 
 
-@pytest.mark.parametrize("reward", ["mse", "log", "exp"])
+@pytest.mark.parametrize("reward", ["mse", "log", "exp", "distance"])
 @pytest.mark.parametrize("kind", list(MODELS))
 def test_step_reward_is_compute_reward_of_next_achieved_goal(kind, reward):
     env = goal_env(MODELS[kind](), reward)
@@ -327,3 +329,35 @@ def test_with_agrl_goal_models_on_agrl_envs(make_env):
 def test_docstring_examples_run():
     result = doctest.testmod(goal_transform)
     assert result.attempted > 0 and result.failed == 0
+
+
+def test_posterior_goals_are_codes_of_the_given_states():
+    from agrl.modules import IdentityGoalModel, PosteriorGoals
+
+    states = torch.tensor([[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]])
+    model = IdentityGoalModel(2, low=[0.0, 0.0], high=[10.0, 10.0])
+    transform = GoalTransform(model, "mse", seed=0, sampler=PosteriorGoals(model, states))
+    assert transform.sampling == "posterior"
+    goals = transform.sample_goals(300)  # the identity's posterior: the state itself
+    assert (goals[:, None] == states[None]).all(-1).any(-1).all()
+    assert len(torch.unique(goals, dim=0)) == 3  # each state is drawn
+    env = TransformedEnv(PointEnv(), transform)
+    td = env.reset()
+    assert (td["goal_state"][:, None] == states[None]).all(-1).any(-1).all()
+    assert GoalTransform(model, "mse").sampling == "prior"
+    with pytest.raises(ValueError):
+        PosteriorGoals(model, torch.zeros(0, 2))
+
+
+def test_a_vae_posterior_goal_is_drawn_near_the_state_s_encoding():
+    from agrl.modules import GaussianVAE
+
+    torch.manual_seed(0)
+    model = GaussianVAE(2, latent_dim=2)
+    states = torch.tensor([[1.0, 2.0]]).expand(2000, 2)
+    draws = model.sample_posterior(states, torch.Generator().manual_seed(0))
+    loc, log_var = model.posterior(states[:1])
+    assert torch.allclose(draws.mean(0), loc[0], atol=0.1)
+    assert torch.allclose(draws.var(0).log(), log_var[0], atol=0.15)
+    again = model.sample_posterior(states, torch.Generator().manual_seed(0))
+    assert torch.equal(draws, again)

@@ -1,6 +1,11 @@
 # Goal-conditioned TD3 (paper section IV-C) on TorchRL's TD3Loss, Collector and replay buffer.
 env_steps: 1200000             # training budget, all robots counted (about 13 min on 2 CPU cores)
 num_envs: 64                   # robots stepped in parallel by the collector
+goals: prior                   # training goals: prior: z ~ N(0, I), decoded (the paper's text) |
+                               # posterior: z ~ q(z|x) of an archive state x drawn uniformly (the
+                               # original code's) | learned_prior: a Gaussian mixture fitted to
+                               # the archive's encodings (VAE only; not in the paper);
+                               # evaluation always gives the target's code
 start: ${env.train_start}      # fixed: every episode from the env's start pose | archive: from
                                # archived states (Go-Explore's free set_state); eval stays fixed
 warmup_frames: 64000           # uniform random actions before the policy acts
@@ -14,6 +19,9 @@ her_strategy: future           # future | final | episode | random
 guide_fraction: 0.0            # share of training episodes whose behaviour follows waypoints
                                # planned through the archive to their goal (env.waypoints'
                                # planner; stored with their own goal; not in the paper; 0: off)
+sigma2_decay: 1.0              # the exp reward's reward_sigma2 is multiplied by this every ...
+sigma2_decay_episodes: 4000    # ... this many training episodes (the original: 0.85 every 4000;
+                               # 1.0: constant); sampled rewards are recomputed at the current one
 gamma: 0.98                    # discount (time-limit ends bootstrap: truncated, not terminated)
 tau: 0.005                     # target-network soft-update rate
 policy_noise: 0.2              # TD3 target-policy smoothing noise (std)
