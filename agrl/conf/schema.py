@@ -13,9 +13,10 @@ Example:
     >>> from agrl.conf.schema import config_errors
     >>> with initialize_config_module("agrl.conf", version_base=None):
     ...     cfg = compose("config", overrides=["learn.env_steps=-100", "learn.her_ratio=2"])
-    >>> config_errors(cfg)
-    ['learn.env_steps=-100: expected an integer >= 1',
-     'learn.her_ratio=2: expected a number in [0, 1]']
+    >>> for error in config_errors(cfg):
+    ...     print(error)
+    learn.env_steps=-100: expected an integer >= 1
+    learn.her_ratio=2: expected a number in [0, 1]
 """
 
 from __future__ import annotations
@@ -134,12 +135,18 @@ class TrainConfig:
 
 
 @dataclass
-class VAEModelConfig:
-    latent_dim: int = _bounded(1, ge=1)
+class _NetworksConfig:
+    """The encoder's and decoder's settings, common to the VAE and the VQ-VAE."""
+
     hidden_sizes: list[int] = _bounded([], items_ge=1)
     activation: Literal[tuple(ACTIVATIONS)] = "relu"
     decoder_log_var_clamp: list[float] | None = None
     normalize: bool = True
+
+
+@dataclass
+class VAEModelConfig(_NetworksConfig):
+    latent_dim: int = _bounded(1, ge=1)
 
 
 @dataclass
@@ -158,13 +165,9 @@ class VAEConfig:
 
 
 @dataclass
-class VQVAEModelConfig:
+class VQVAEModelConfig(_NetworksConfig):
     num_codes: int = _bounded(1, ge=1)
     embedding_dim: int = _bounded(1, ge=1)
-    hidden_sizes: list[int] = _bounded([], items_ge=1)
-    activation: Literal[tuple(ACTIVATIONS)] = "relu"
-    decoder_log_var_clamp: list[float] | None = None
-    normalize: bool = True
 
 
 @dataclass
@@ -264,9 +267,9 @@ class LoggerConfig:
 class Config:
     """The composed config (``agrl/conf/config.yaml`` with its groups)."""
 
-    env: Union[DiffDriveConfig, ArmConfig]  # noqa: UP007 (dispatched on, see UNIONS)
-    explore: Union[GoExploreConfig, UniformConfig]  # noqa: UP007
-    goal_space: Union[VAEConfig, VQVAEConfig, JointConfig]  # noqa: UP007
+    env: DiffDriveConfig | ArmConfig  # a union: the member is chosen by UNIONS' key
+    explore: GoExploreConfig | UniformConfig
+    goal_space: VAEConfig | VQVAEConfig | JointConfig
     learn: LearnConfig
     distill: DistillConfig
     logger: LoggerConfig
