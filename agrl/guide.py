@@ -1,8 +1,8 @@
 """Planner-guided collection: a share of the training episodes follow waypoints to their goal.
 
 The policy learned on prior goals drives straight at its goal, and exploration noise around
-it rarely tries the detour that a goal behind an obstacle needs (75 % of the held-out goals
-on ``dots``, reference/learning-notes.md). In a share ``fraction`` of the training episodes,
+it rarely tries the detour that a goal behind an obstacle needs (about 75 % of the held-out
+goals on ``dots``). In a share ``fraction`` of the training episodes,
 drawn per robot and per episode, the behaviour policy here is the same exploring actor, given
 as its goal the current waypoint of a path planned through the exploration archive
 (:class:`~agrl.modules.ArchivePlanner`) to the episode's own decoded goal. The transitions are

@@ -30,7 +30,7 @@ from scipy import ndimage
 WORLD_SIZE = 600
 BUILTIN_MAPS = ("dots", "maze", "alley_right")
 
-# Geometry measured from the original PBM files (reference/original-implementation-facts.md);
+# Geometry measured from the original experiments' PBM maps;
 # the images themselves are drawn by `builtin_obstacles`, not copied.
 _DOTS_FREE_BOX = ((27, 563), (42, 552))  # (x range, y range), inclusive pixel indices
 _DOTS_DISCS = ((126, 105), (503, 118), (356, 195), (85, 254), (427, 373), (185, 395), (336, 500))

@@ -1,7 +1,7 @@
 """Waypoints to a far target, planned through the states exploration reached.
 
 The policy learned on prior goals reaches targets in line of sight, but most targets on
-``dots`` need a detour around an obstacle (reference/learning-notes.md: 75 %). The
+``dots`` (about 75 %) need a detour around an obstacle. The
 exploration archive is a dense set of reachable goal features; linking the cells closer than
 ``link_radius`` makes a graph whose edges stay in explored space, and its shortest path from
 the robot to the target goes around the obstacles without the planner knowing the map

@@ -1,9 +1,9 @@
 """The decoded goal in the robot's own frame, appended to the policy observation.
 
-The learning notes (reference/learning-notes.md) measured this as the one input that clearly
-helped TD3 on the mobile robot: the policy no longer has to learn the rotation from world to
-robot coordinates. It is derived from ``"goal_state"`` at every step, never stored apart
-from the observation, and the paper's latent code stays the goal the policy is conditioned on.
+Measured on the mobile robot as the one input that clearly helped TD3 there (see the
+README): the policy no longer has to learn the rotation from world to robot coordinates.
+It is derived from ``"goal_state"`` at every step, never stored apart from the observation,
+and the paper's latent code stays the goal the policy is conditioned on.
 
 Example:
     >>> import torch

@@ -20,7 +20,7 @@ cell:                          # Go-Explore archive rule for this robot (goal fe
 uniform_states: 386            # AGRL-'s sample count: the size of the original maze archive
 success_threshold: 10.0        # evaluation: a target is reached within 10 units
 robot_frame_goal: true         # learning: append the decoded goal in the robot frame to the
-                               # observation (the lever reference/learning-notes.md measured)
+                               # observation (a lever measured on `dots`, see the README)
 robot_frame_scale: 100.0       # ... divided by this (600, the map size, leaves near goals
                                # within +-0.04 for 25 units: TD3 then fails to reach them)
 train_start: fixed             # learning: episodes start from the start pose (learn.start); from

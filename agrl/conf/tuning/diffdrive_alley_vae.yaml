@@ -1,5 +1,5 @@
 # @package _global_
-# The original code's VAE for the corridor maps (reference/original-implementation-facts.md).
+# The original code's VAE for the corridor maps (the authors' settings for them).
 goal_space:
   model:
     latent_dim: 1
