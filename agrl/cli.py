@@ -13,6 +13,7 @@ its configurations x seeds as a Hydra multirun).
 from __future__ import annotations
 
 import importlib.resources
+import re
 import sys
 from pathlib import Path
 
@@ -29,6 +30,8 @@ from agrl.report import main_report
 
 STAGES = (*PIPELINE_STAGES, "run", "recipe", "report")
 RECIPES_DIR = Path(importlib.resources.files("agrl.recipes"))
+CONF_DIR = Path(importlib.resources.files("agrl.conf"))
+PLAIN_CHOICE = re.compile(r"[\w.-]+")  # not a sweep (a,b), a range(...) or an interpolation
 USAGE = f"usage: agrl {{{'|'.join(STAGES)}}} [hydra overrides]   (agrl STAGE --help: the config)"
 CONFIG_ERROR = 2  # exit status of a bad command line or config, as argparse uses
 
@@ -38,6 +41,20 @@ def _check_config(cfg: DictConfig) -> None:
     errors = config_errors(cfg)
     if errors:
         raise ValueError("bad config: " + "; ".join(errors))
+
+
+def _group_choice_error(overrides: list[str]) -> str | None:
+    """The first ``group=choice`` of ``overrides`` naming a choice that ``agrl/conf/group/``
+    does not hold, in one line (Hydra would say it in ten)."""
+    for override in overrides:
+        key, sep, value = override.lstrip("+").partition("=")
+        group = CONF_DIR / key
+        if not sep or not group.is_dir() or value == "null" or not PLAIN_CHOICE.fullmatch(value):
+            continue
+        if not (group / f"{value}.yaml").is_file():
+            choices = ", ".join(sorted(p.stem for p in group.glob("*.yaml")))
+            return f"{key}={value!r}: expected one of {choices}"
+    return None
 
 
 def _run(stage: str, cfg: DictConfig) -> None:
@@ -79,6 +96,10 @@ def main(argv: list[str] | None = None) -> int:
         name, overrides = overrides[0], overrides[1:]
         stage = "run"
         overrides = ["--config-dir", str(RECIPES_DIR), "--config-name", name, *overrides]
+    bad_choice = _group_choice_error(overrides)
+    if bad_choice is not None:
+        print(f"agrl {stage}: error: {bad_choice}", file=sys.stderr)
+        return CONFIG_ERROR
     started = False
 
     def task(cfg: DictConfig) -> None:

@@ -30,9 +30,9 @@ def run_dir(tmp_path, discovered_dots):
 def test_bad_command_lines(tmp_path, capsys):
     assert main(["fly"]) == CONFIG_ERROR
     _refused(capsys, "unknown stage 'fly'")
-    assert main(["explore", "env=mars", f"run_dir={tmp_path}"]) == CONFIG_ERROR
+    # Hydra's own words (several lines) for a key that is not in the config at all.
     assert main(["explore", "explore.no_such_key=1", f"run_dir={tmp_path}"]) == CONFIG_ERROR
-    capsys.readouterr()  # Hydra's own words for overrides that do not compose
+    capsys.readouterr()
     assert main(["explore", "env.map=/no/such/map.png", f"run_dir={tmp_path / 'x'}"]) == 2
     _refused(capsys, "neither a built-in map")
 
@@ -63,14 +63,15 @@ def test_bad_command_lines(tmp_path, capsys):
         ("env.max_steps=0", "env.max_steps=0: expected an integer >= 1"),
         ("env.cell.kind=hexagon", "env.cell.kind='hexagon': expected one of distance, grid"),
         ("reward_sigma2=0", "reward_sigma2=0: expected a number > 0"),
-        ("reward=huber", "reward"),
+        ("reward=huber", "reward='huber': expected one of distance, exp, log, mse"),
+        ("env=mars", "env='mars': expected one of arm_capsule, diffdrive_alley, "),
+        ("experiment=mine", "experiment='mine': expected one of original, original_arm, "),
         ("+learn.lr=0.1", "learn.lr: unknown key"),
     ],
 )
 def test_a_bad_value_is_refused_before_any_stage_runs(tmp_path, capsys, override, message):
     assert main(["run", f"run_dir={tmp_path}", override]) == CONFIG_ERROR
-    err = capsys.readouterr().err.strip()
-    assert message in err and "Traceback" not in err
+    _refused(capsys, message)
     assert not (tmp_path / "archive").exists()
 
 
