@@ -289,18 +289,6 @@ def _curve(path: Path, rows: list[dict[str, float]], teacher: float, policy: flo
 def run_distill(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> DistillResult:
     """Distils the waypoint agent of ``run_dir`` into a student (see the module docstring)."""
     options = cfg.distill
-    if options.iterations < 1 or options.num_envs < 1 or options.steps_per_iteration < 0:
-        raise ValueError(
-            "distill.iterations and distill.num_envs must be >= 1 and "
-            f"distill.steps_per_iteration >= 0, got {options.iterations}, {options.num_envs}, "
-            f"{options.steps_per_iteration}"
-        )
-    if not 0 <= options.beta_decay <= 1:
-        raise ValueError(f"distill.beta_decay must be in [0, 1], got {options.beta_decay}")
-    if options.teacher not in TEACHER_CHOICES:
-        raise ValueError(
-            f"distill.teacher={options.teacher!r}: expected one of {', '.join(TEACHER_CHOICES)}"
-        )
     goal_model = load_goal_model(run_dir / GOAL_MODEL_FILE, device=cfg.device)
     seed_torch(cfg.seed, "distill")
     env = make_stage_goal_env(cfg, goal_model, options.num_envs, "distill")
