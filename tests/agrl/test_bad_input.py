@@ -48,6 +48,8 @@ def test_bad_command_lines(tmp_path, capsys):
         ("learn.start=anywhere", "learn.start='anywhere': expected one of fixed, archive"),
         ("distill.teacher=oracle", "distill.teacher='oracle': expected one of "),
         ("learn.her_ratio=1.5", "learn.her_ratio=1.5: expected a number in [0, 1]"),
+        ("distill.start=anywhere", "distill.start='anywhere': expected one of "),
+        ("distill.beta_decay=2", "distill.beta_decay=2: expected a number in [0, 1]"),
         ("distill.beta_decay=-0.5", "distill.beta_decay=-0.5: expected a number in [0, 1]"),
         # TorchRL reads a negative total as unbounded: this trained forever.
         ("learn.env_steps=-100", "learn.env_steps=-100: expected an integer >= 1"),

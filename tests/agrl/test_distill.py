@@ -160,9 +160,3 @@ def test_distillation_needs_the_learned_actor_and_waypoints(
     no_waypoints = compose_config(*open_room, *DISTILL, "env.waypoints.enabled=false")
     with pytest.raises(ValueError, match="none enabled"):
         run_distill(no_waypoints, learned_room)
-    with pytest.raises(ValueError, match="distill.beta_decay"):
-        run_distill(compose_config(*open_room, "distill.beta_decay=2"), learned_room)
-    with pytest.raises(ValueError, match="distill.start='anywhere': expected 'fixed' or"):
-        run_distill(compose_config(*open_room, "distill.start=anywhere"), learned_room)
-    with pytest.raises(ValueError, match="distill.teacher='oracle': expected one of track"):
-        run_distill(compose_config(*open_room, "distill.teacher=oracle"), learned_room)
