@@ -53,16 +53,9 @@ from tqdm import tqdm
 from agrl.artifacts import write_csv, write_json, write_torch
 from agrl.discover import GOAL_MODEL_FILE
 from agrl.envs.plotting import save_figure, save_trajectories_png
-from agrl.evaluate import (
-    POLICY_GOAL,
-    EvalResult,
-    Evaluator,
-    make_planner,
-    make_stage_goal_env,
-    waypoint_options,
-)
+from agrl.evaluate import EvalResult, Evaluator
 from agrl.explore import ARCHIVE_DIR
-from agrl.her import GoalRelabeler
+from agrl.factories import POLICY_GOAL, make_planner, make_stage_goal_env, waypoint_options
 from agrl.learn import ACTOR_FILE, start_states
 from agrl.loggers import log_figures, log_metrics
 from agrl.modules import (
@@ -72,7 +65,8 @@ from agrl.modules import (
     load_goal_model,
     make_td3_actor_critic,
 )
-from agrl.modules.actor_critic import single_action_spec
+from agrl.modules.learn.actor_critic import single_action_spec
+from agrl.modules.learn.her import GoalRelabeler
 from agrl.seeding import seed_torch, stream_generator
 
 STUDENT_FILE = "student.pt"

@@ -18,9 +18,9 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
-from agrl.her import GoalRelabeler
 from agrl.modules import ArchivePlanner
-from agrl.modules.waypoint_goals import advance_waypoints, waypoint_at
+from agrl.modules.learn.her import GoalRelabeler
+from agrl.modules.plan.waypoint_goals import advance_waypoints, waypoint_at
 
 
 def _pad(waypoints: torch.Tensor, length: int) -> torch.Tensor:

@@ -44,18 +44,10 @@ from tqdm import tqdm
 from agrl.artifacts import file_hashes, write_csv, write_json, write_torch
 from agrl.discover import GOAL_MODEL_FILE
 from agrl.envs.plotting import save_figure, save_trajectories_png
-from agrl.evaluate import (
-    POLICY_GOAL,
-    EvalResult,
-    Evaluator,
-    TargetReconstruction,
-    make_planner,
-    make_stage_goal_env,
-    waypoint_options,
-)
+from agrl.evaluate import EvalResult, Evaluator, TargetReconstruction
 from agrl.explore import ARCHIVE_DIR
+from agrl.factories import POLICY_GOAL, make_planner, make_stage_goal_env, waypoint_options
 from agrl.guide import GuidedCollectionPolicy
-from agrl.her import GoalRelabeler
 from agrl.loggers import log_figures, log_metrics
 from agrl.modules import (
     CellArchive,
@@ -66,6 +58,7 @@ from agrl.modules import (
     make_td3_actor_critic,
 )
 from agrl.modules._checksum import sha256_file
+from agrl.modules.learn.her import GoalRelabeler
 from agrl.seeding import seed_torch, stream_seed
 
 CHECKPOINT_DIR = "checkpoints"

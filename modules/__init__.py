@@ -1,51 +1,23 @@
-"""Reusable TorchRL / TensorDict parts of agrl (importable alone as ``agrl.modules``)."""
+"""Reusable TorchRL / TensorDict parts of agrl (importable alone as ``agrl.modules``).
 
-from agrl.modules.actor_critic import make_exploration_policy as make_exploration_policy
-from agrl.modules.actor_critic import make_td3_actor_critic as make_td3_actor_critic
-from agrl.modules.archive_planner import ArchivePlanner as ArchivePlanner
-from agrl.modules.cell_archive import CellArchive as CellArchive
-from agrl.modules.cell_rules import CellRule as CellRule
-from agrl.modules.cell_rules import DistanceCellRule as DistanceCellRule
-from agrl.modules.cell_rules import GridCellRule as GridCellRule
-from agrl.modules.cell_rules import make_cell_rule as make_cell_rule
-from agrl.modules.cell_selection import CellSelector as CellSelector
-from agrl.modules.cell_selection import CountBasedSelector as CountBasedSelector
-from agrl.modules.cell_selection import FrontierSelector as FrontierSelector
-from agrl.modules.cell_selection import StartOnlySelector as StartOnlySelector
-from agrl.modules.cell_selection import UniformSelector as UniformSelector
-from agrl.modules.cell_selection import make_selector as make_selector
-from agrl.modules.coverage import Coverage as Coverage
-from agrl.modules.coverage import measure_coverage as measure_coverage
-from agrl.modules.go_explore import GoExploreCollector as GoExploreCollector
-from agrl.modules.goal_metrics import GoalModelMetrics as GoalModelMetrics
-from agrl.modules.goal_metrics import GoalSpaceGeometry as GoalSpaceGeometry
-from agrl.modules.goal_metrics import goal_model_metrics as goal_model_metrics
-from agrl.modules.goal_metrics import kl_to_prior as kl_to_prior
-from agrl.modules.goal_metrics import reconstruction_distances as reconstruction_distances
-from agrl.modules.goal_metrics import reconstruction_error as reconstruction_error
-from agrl.modules.goal_model import GoalModel as GoalModel
-from agrl.modules.goal_model_io import load_goal_model as load_goal_model
-from agrl.modules.goal_model_io import save_goal_model as save_goal_model
-from agrl.modules.goal_model_loss import GoalModelLoss as GoalModelLoss
-from agrl.modules.goal_model_registry import GOAL_MODEL_KINDS as GOAL_MODEL_KINDS
-from agrl.modules.goal_model_registry import build_goal_model as build_goal_model
-from agrl.modules.goal_model_training import EpochMetrics as EpochMetrics
-from agrl.modules.goal_model_training import fit_goal_model as fit_goal_model
-from agrl.modules.goal_samplers import GOAL_SAMPLERS as GOAL_SAMPLERS
-from agrl.modules.goal_samplers import GoalSampler as GoalSampler
-from agrl.modules.goal_samplers import MixturePrior as MixturePrior
-from agrl.modules.goal_samplers import PosteriorGoals as PosteriorGoals
-from agrl.modules.goal_samplers import PriorGoals as PriorGoals
-from agrl.modules.goal_samplers import make_goal_sampler as make_goal_sampler
-from agrl.modules.goal_transform import GoalTransform as GoalTransform
-from agrl.modules.identity_goal_model import IdentityGoalModel as IdentityGoalModel
-from agrl.modules.normalizer import Standardizer as Standardizer
-from agrl.modules.robot_frame_goal import RobotFrameGoal as RobotFrameGoal
-from agrl.modules.td3_update import TD3Update as TD3Update
-from agrl.modules.uniform_sampler import UniformStateSampler as UniformStateSampler
-from agrl.modules.vae import GaussianVAE as GaussianVAE
-from agrl.modules.vae import VAELoss as VAELoss
-from agrl.modules.vqvae import VQVAE as VQVAE
-from agrl.modules.vqvae import VQVAELoss as VQVAELoss
-from agrl.modules.waypoint_goals import WaypointGoals as WaypointGoals
-from agrl.modules.waypoint_tracker import WaypointTracker as WaypointTracker
+One subpackage per concept of the method, each re-exported here:
+
+- :mod:`agrl.modules.explore`: Go-Explore (archive, cell rules, selectors, collector),
+  the uniform-sampling baseline and coverage;
+- :mod:`agrl.modules.goals`: goal-space models (VAE, VQ-VAE, identity), their losses,
+  training, saving, metrics and the training-goal samplers;
+- :mod:`agrl.modules.learn`: the goal transform and its rewards, the robot-frame goal, the
+  TD3 actor-critic and update, hindsight relabelling;
+- :mod:`agrl.modules.plan`: shortest paths through the archive and waypoint following.
+"""
+
+from agrl.modules.explore import *  # noqa: F403
+from agrl.modules.explore import __all__ as _explore
+from agrl.modules.goals import *  # noqa: F403
+from agrl.modules.goals import __all__ as _goals
+from agrl.modules.learn import *  # noqa: F403
+from agrl.modules.learn import __all__ as _learn
+from agrl.modules.plan import *  # noqa: F403
+from agrl.modules.plan import __all__ as _plan
+
+__all__ = [*_explore, *_goals, *_learn, *_plan]

@@ -33,10 +33,10 @@ from agrl.distill import TEACHER_CHOICES
 from agrl.envs import ACTION_MODES
 from agrl.learn import START_CHOICES
 from agrl.modules import GOAL_SAMPLERS
-from agrl.modules.cell_selection import SELECTORS
-from agrl.modules.gaussian_mlp import ACTIVATIONS
-from agrl.modules.goal_transform import REWARDS
-from agrl.modules.td3_update import LOSS_FUNCTIONS
+from agrl.modules.explore.selectors import SELECTORS
+from agrl.modules.goals.gaussian_mlp import ACTIVATIONS
+from agrl.modules.learn.goal_transform import REWARDS
+from agrl.modules.learn.td3_update import LOSS_FUNCTIONS
 
 HER_STRATEGIES = ("future", "final", "episode", "random")
 

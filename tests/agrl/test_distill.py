@@ -16,11 +16,11 @@ from agrl.distill import (
     make_student,
     run_distill,
 )
-from agrl.evaluate import POLICY_GOAL, make_goal_env, make_planner
-from agrl.her import GoalRelabeler
+from agrl.factories import POLICY_GOAL, make_goal_env, make_planner
 from agrl.learn import run_learn
 from agrl.modules import CellArchive, WaypointTracker, load_goal_model, make_td3_actor_critic
-from agrl.modules.waypoint_goals import waypoint_at
+from agrl.modules.learn.her import GoalRelabeler
+from agrl.modules.plan.waypoint_goals import waypoint_at
 
 DISTILL = [
     "distill.iterations=3",

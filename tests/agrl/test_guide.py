@@ -3,11 +3,11 @@ import torch
 from tensordict.nn import TensorDictModule
 from torchrl.envs import InitTracker
 
-from agrl.evaluate import make_goal_env, make_planner
+from agrl.factories import make_goal_env, make_planner
 from agrl.guide import GuidedCollectionPolicy
-from agrl.her import GoalRelabeler
 from agrl.learn import run_learn
 from agrl.modules import CellArchive, load_goal_model
+from agrl.modules.learn.her import GoalRelabeler
 
 
 def _guided_env(room_run, cfg, fraction, num_envs=16):

@@ -129,8 +129,8 @@ def test_evaluation_gives_the_policy_only_the_targets_code(room_run, open_room, 
 def test_her_relabelling_rederives_every_goal_input(room_run, open_room, compose_config):
     from torchrl.data import HERReplayBuffer, LazyTensorStorage
 
-    from agrl.evaluate import make_goal_env
-    from agrl.her import GoalRelabeler
+    from agrl.factories import make_goal_env
+    from agrl.modules.learn.her import GoalRelabeler
 
     cfg = compose_config(*open_room)
     env = make_goal_env(
@@ -190,7 +190,7 @@ def test_her_with_a_buffer_that_would_wrap_is_refused(
 
 
 def test_the_robot_frame_goal_is_scaled_by_the_env_config(room_run, open_room, compose_config):
-    from agrl.evaluate import make_goal_env
+    from agrl.factories import make_goal_env
     from agrl.modules import RobotFrameGoal
 
     cfg = compose_config(*open_room, "env.robot_frame_scale=100")
@@ -204,7 +204,7 @@ def test_the_robot_frame_goal_is_scaled_by_the_env_config(room_run, open_room, c
 
 
 def test_the_arm_gets_its_joint_space_error_as_the_relative_goal(compose_config):
-    from agrl.evaluate import make_goal_env
+    from agrl.factories import make_goal_env
     from agrl.modules import GaussianVAE
 
     cfg = compose_config("env=arm_capsule")  # on by default, divided by 0.5 rad
@@ -282,7 +282,7 @@ def test_the_exp_reward_anneals_and_sampled_rewards_follow(
 ):
     from agrl import learn
     from agrl.artifacts import read_csv
-    from agrl.evaluate import make_stage_goal_env
+    from agrl.factories import make_stage_goal_env
 
     # 32 robots x 30 steps: each batch is 32 episodes; halve sigma2 every 32 episodes.
     overrides = ["reward=exp", "learn.sigma2_decay=0.5", "learn.sigma2_decay_episodes=32"]

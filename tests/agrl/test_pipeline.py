@@ -141,7 +141,7 @@ def test_edited_code_and_maps_invalidate_exactly_the_stages_that_depend_on_them(
     assert changed() == {"learn", "distill"}
     edit_source("agrl", "report.py")  # read by no stage
     assert changed() == set()
-    edit_source("modules", "vae.py")  # agrl.modules: every stage imports it
+    edit_source("goals", "vae.py")  # agrl.modules.goals: every stage imports it
     assert changed() == set(STAGES)
     edit_source("agrl", "no_such_file.py")
     assert changed() == set()

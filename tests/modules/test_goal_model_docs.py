@@ -8,15 +8,15 @@ import importlib
 import pytest
 
 MODULES = [
-    "agrl.modules.normalizer",
-    "agrl.modules.gaussian_mlp",
-    "agrl.modules.vae",
-    "agrl.modules.vqvae",
-    "agrl.modules.identity_goal_model",
-    "agrl.modules.goal_model_io",
-    "agrl.modules.goal_model_registry",
-    "agrl.modules.goal_model_training",
-    "agrl.modules.goal_metrics",
+    "agrl.modules.goals.standardizer",
+    "agrl.modules.goals.gaussian_mlp",
+    "agrl.modules.goals.vae",
+    "agrl.modules.goals.vqvae",
+    "agrl.modules.goals.identity",
+    "agrl.modules.goals.io",
+    "agrl.modules.goals.registry",
+    "agrl.modules.goals.training",
+    "agrl.modules.goals.metrics",
 ]
 
 

@@ -16,7 +16,7 @@ from agrl.modules import (
     VAELoss,
     VQVAELoss,
 )
-from agrl.modules.gaussian_mlp import GaussianMLP, soft_clamp
+from agrl.modules.goals.gaussian_mlp import GaussianMLP, soft_clamp
 
 GOALS = torch.tensor([[100.0, 200.0], [300.0, 50.0], [550.0, 500.0], [20.0, 580.0]])
 

@@ -14,7 +14,7 @@ from torchrl.envs import EnvBase, TransformedEnv
 from torchrl.envs.utils import check_env_specs, step_mdp
 
 from agrl.modules import GoalTransform, goal_transform
-from agrl.modules.goal_model import GoalModel
+from agrl.modules.goals.base import GoalModel
 
 # Hand-made goal models with closed-form decoders, so the expected rewards are computable by
 # hand and the tests do not depend on the trained models of agrl.modules.

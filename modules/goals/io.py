@@ -18,8 +18,8 @@ from typing import Any
 
 import torch
 
-from agrl.modules.goal_model import GoalModel
-from agrl.modules.goal_model_registry import GOAL_MODEL_KINDS, construct
+from agrl.modules.goals.base import GoalModel
+from agrl.modules.goals.registry import GOAL_MODEL_KINDS, construct
 
 _FORMAT = "agrl.goal_model"
 _VERSION = 1

@@ -18,8 +18,8 @@ from tensordict.utils import NestedKey
 from torchrl.data import Composite, TensorSpec, Unbounded
 from torchrl.envs import Transform
 
-from agrl.modules.goal_model import GoalModel
-from agrl.modules.goal_samplers import GoalSampler, PriorGoals
+from agrl.modules.goals.base import GoalModel
+from agrl.modules.goals.samplers import GoalSampler, PriorGoals
 
 #: Reward names accepted by :class:`GoalTransform`.
 REWARDS = ("mse", "log", "exp", "distance")
@@ -31,7 +31,7 @@ class GoalTransform(Transform):
     Keys written:
 
     - at reset, for the reset sub-envs: ``"goal"`` (a code drawn from ``sampler``: by
-      default the goal model's prior, see :mod:`agrl.modules.goal_samplers`; spec
+      default the goal model's prior, see :mod:`agrl.modules.goals.samplers`; spec
       ``goal_model.code_spec``: a latent, a one-hot or a raw target) and ``"goal_state"``
       (its decoded mean, goal-feature units). Sub-envs that are not reset keep theirs:
       TorchRL's partial-reset merge keeps their entries of the tensordict given to

@@ -21,19 +21,19 @@ from torch import nn
 from torchrl.data import OneHot
 
 from agrl.modules import _rng
-from agrl.modules.gaussian_mlp import (
+from agrl.modules.goals.base import (
+    NORMALIZED_GOAL_KEY,
+    GoalModel,
+    check_positive_int,
+)
+from agrl.modules.goals.gaussian_mlp import (
     build_mlp,
     check_clamp,
     check_hidden_sizes,
     gaussian_decoder,
     network_config,
 )
-from agrl.modules.goal_model import (
-    NORMALIZED_GOAL_KEY,
-    GoalModel,
-    check_positive_int,
-)
-from agrl.modules.goal_model_loss import GoalModelLoss
+from agrl.modules.goals.loss import GoalModelLoss
 
 Z_E_KEY = "z_e"
 CODE_KEY = "code"
@@ -98,7 +98,7 @@ class VQVAE(GoalModel):
         num_codes: codebook size ``K`` (the policy sees a ``K``-dim one-hot).
         embedding_dim: size of each codebook vector.
         hidden_sizes: encoder hidden widths; the decoder uses them reversed.
-        activation: a key of :data:`agrl.modules.gaussian_mlp.ACTIVATIONS`.
+        activation: a key of :data:`agrl.modules.goals.gaussian_mlp.ACTIVATIONS`.
         decoder_log_var_clamp: optional ``(low, high)`` soft clamp of the decoder
             log-variance (normalised space).
         normalize: standardise the goal features (see :class:`~agrl.modules.GoalModel`).

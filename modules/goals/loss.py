@@ -10,7 +10,7 @@ from tensordict import TensorDict, TensorDictBase
 from tensordict.utils import NestedKey
 from torchrl.objectives import LossModule
 
-from agrl.modules.goal_model import GOAL_KEY, LOG_2PI, GoalModel
+from agrl.modules.goals.base import GOAL_KEY, LOG_2PI, GoalModel
 
 RECONSTRUCTIONS = ("gaussian_nll", "mse")
 REDUCTIONS = ("sum", "mean")

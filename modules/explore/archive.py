@@ -32,7 +32,7 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 
 from agrl.modules._checksum import replace_path, sha256_file
-from agrl.modules.cell_rules import CellRule, make_cell_rule
+from agrl.modules.explore.cell_rules import CellRule, make_cell_rule
 
 ARCHIVE_FORMAT = "agrl.CellArchive"
 ARCHIVE_VERSION = 1

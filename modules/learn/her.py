@@ -17,7 +17,8 @@ from tensordict import TensorDictBase
 from tensordict.utils import NestedKey
 from torchrl.envs import ObservationNorm, TransformedEnv
 
-from agrl.modules import GoalTransform, RobotFrameGoal
+from agrl.modules.learn.goal_transform import GoalTransform
+from agrl.modules.learn.robot_frame_goal import RobotFrameGoal
 
 
 class GoalRelabeler:

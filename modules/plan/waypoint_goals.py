@@ -30,7 +30,7 @@ from tensordict import TensorDictBase
 from tensordict.utils import NestedKey
 from torchrl.envs import Transform
 
-from agrl.modules.goal_model import GoalModel
+from agrl.modules.goals.base import GoalModel
 
 
 def waypoint_at(values: torch.Tensor, index: torch.Tensor) -> torch.Tensor:

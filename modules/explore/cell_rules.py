@@ -6,7 +6,7 @@ candidates open new cells.
 
 Example:
     >>> import torch
-    >>> from agrl.modules.cell_rules import DistanceCellRule
+    >>> from agrl.modules.explore.cell_rules import DistanceCellRule
     >>> rule = DistanceCellRule(threshold=5.0)
     >>> archive = torch.tensor([[0.0, 0.0]])
     >>> matched, new = rule.assign(archive, torch.tensor([[1.0, 0.0], [9.0, 0.0], [10.0, 0.0]]))

@@ -6,7 +6,7 @@ sees) and back. The Gaussian VAE (continuous latent), the VQ-VAE (one-hot of a c
 entry) and the identity model (raw-goal baseline) all implement it, so the goal transform,
 the evaluation and the reports never need to know which one they hold.
 
-Every goal model owns a :class:`~agrl.modules.normalizer.Standardizer` fitted on the
+Every goal model owns a :class:`~agrl.modules.goals.standardizer.Standardizer` fitted on the
 training data (:meth:`GoalModel.fit_statistics`); the decoder works in that normalised
 space, which is also where the goal rewards are computed.
 """
@@ -21,7 +21,7 @@ import torch
 from torch import nn
 from torchrl.data import TensorSpec
 
-from agrl.modules.normalizer import Standardizer
+from agrl.modules.goals.standardizer import Standardizer
 
 #: TensorDict key of the goal features (the envs' contract).
 GOAL_KEY = "achieved_goal"

@@ -32,8 +32,8 @@ from __future__ import annotations
 
 import torch
 
-from agrl.modules.archive_planner import ArchivePlanner
-from agrl.modules.waypoint_goals import advance_waypoints, waypoint_at
+from agrl.modules.plan.archive_planner import ArchivePlanner
+from agrl.modules.plan.waypoint_goals import advance_waypoints, waypoint_at
 
 
 def _pad(waypoints: torch.Tensor, length: int) -> torch.Tensor:

@@ -19,8 +19,8 @@ from typing import Any
 
 import torch
 
-from agrl.modules.cell_archive import CellArchive
-from agrl.modules.cell_rules import CellRule
+from agrl.modules.explore.archive import CellArchive
+from agrl.modules.explore.cell_rules import CellRule
 
 
 class UniformStateSampler:

@@ -10,7 +10,7 @@ from tensordict.nn import TensorDictModule
 from torch import nn
 from torchrl.modules import MLP
 
-from agrl.modules.goal_model import RECON_LOC_KEY, RECON_LOG_VAR_KEY
+from agrl.modules.goals.base import RECON_LOC_KEY, RECON_LOG_VAR_KEY
 
 #: Activation names accepted in configs (elementwise, no required arguments).
 ACTIVATIONS: dict[str, type[nn.Module]] = {

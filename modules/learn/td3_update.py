@@ -17,7 +17,7 @@ from tensordict.nn import TensorDictModule
 from torchrl.data import TensorSpec
 from torchrl.objectives import SoftUpdate, TD3Loss
 
-from agrl.modules.actor_critic import single_action_spec
+from agrl.modules.learn.actor_critic import single_action_spec
 
 LOSS_FUNCTIONS = ("l2", "smooth_l1", "l1")
 

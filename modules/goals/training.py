@@ -12,8 +12,8 @@ from dataclasses import dataclass, field
 import torch
 
 from agrl.modules import _rng
-from agrl.modules.goal_model import GoalModel, check_goal_batch, check_positive_int
-from agrl.modules.goal_model_loss import GoalModelLoss
+from agrl.modules.goals.base import GoalModel, check_goal_batch, check_positive_int
+from agrl.modules.goals.loss import GoalModelLoss
 
 
 @dataclass(frozen=True)

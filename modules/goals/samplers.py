@@ -33,7 +33,7 @@ import numpy as np
 import torch
 
 from agrl.modules import _rng
-from agrl.modules.goal_model import GoalModel, check_goal_batch, check_positive_int
+from agrl.modules.goals.base import GoalModel, check_goal_batch, check_positive_int
 
 
 class GoalSampler(abc.ABC):

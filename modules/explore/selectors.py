@@ -18,7 +18,7 @@ import abc
 
 import torch
 
-from agrl.modules.cell_archive import CellArchive
+from agrl.modules.explore.archive import CellArchive
 
 
 class CellSelector(abc.ABC):

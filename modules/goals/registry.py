@@ -6,11 +6,11 @@ import inspect
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from agrl.modules.goal_model import GoalModel
-from agrl.modules.goal_model_loss import GoalModelLoss
-from agrl.modules.identity_goal_model import IdentityGoalModel
-from agrl.modules.vae import GaussianVAE, VAELoss
-from agrl.modules.vqvae import VQVAE, VQVAELoss
+from agrl.modules.goals.base import GoalModel
+from agrl.modules.goals.identity import IdentityGoalModel
+from agrl.modules.goals.loss import GoalModelLoss
+from agrl.modules.goals.vae import GaussianVAE, VAELoss
+from agrl.modules.goals.vqvae import VQVAE, VQVAELoss
 
 #: ``kind`` -> goal-model class (``kind`` is also each class's ``kind`` attribute).
 GOAL_MODEL_KINDS: dict[str, type[GoalModel]] = {

@@ -14,10 +14,10 @@ from typing import Protocol, runtime_checkable
 
 import torch
 
-from agrl.modules.coverage import cell_weights
-from agrl.modules.goal_model import GoalModel, check_goal_batch, check_positive_int
-from agrl.modules.goal_samplers import GoalSampler, MixturePrior, PosteriorGoals, PriorGoals
-from agrl.modules.vae import GaussianVAE
+from agrl.modules.explore.coverage import cell_weights
+from agrl.modules.goals.base import GoalModel, check_goal_batch, check_positive_int
+from agrl.modules.goals.samplers import GoalSampler, MixturePrior, PosteriorGoals, PriorGoals
+from agrl.modules.goals.vae import GaussianVAE
 
 
 @runtime_checkable

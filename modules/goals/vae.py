@@ -12,19 +12,19 @@ from torch import nn
 from torchrl.data import Unbounded
 
 from agrl.modules import _rng
-from agrl.modules.gaussian_mlp import (
+from agrl.modules.goals.base import (
+    NORMALIZED_GOAL_KEY,
+    GoalModel,
+    check_positive_int,
+)
+from agrl.modules.goals.gaussian_mlp import (
     GaussianMLP,
     check_clamp,
     check_hidden_sizes,
     gaussian_decoder,
     network_config,
 )
-from agrl.modules.goal_model import (
-    NORMALIZED_GOAL_KEY,
-    GoalModel,
-    check_positive_int,
-)
-from agrl.modules.goal_model_loss import GoalModelLoss
+from agrl.modules.goals.loss import GoalModelLoss
 
 Z_LOC_KEY = "z_loc"
 Z_LOG_VAR_KEY = "z_log_var"
@@ -86,7 +86,7 @@ class GaussianVAE(GoalModel):
         goal_dim: size of the goal features.
         latent_dim: size of the latent (the code a policy sees).
         hidden_sizes: encoder hidden widths; the decoder uses them reversed.
-        activation: a key of :data:`agrl.modules.gaussian_mlp.ACTIVATIONS`.
+        activation: a key of :data:`agrl.modules.goals.gaussian_mlp.ACTIVATIONS`.
         decoder_log_var_clamp: optional ``(low, high)`` soft clamp of the decoder
             log-variance (normalised space); ``None`` leaves it free.
         normalize: standardise the goal features (see :class:`~agrl.modules.GoalModel`).

@@ -32,8 +32,8 @@ from tensordict.nn import TensorDictModule
 from torchrl.collectors import BaseCollector
 from torchrl.envs import EnvBase
 
-from agrl.modules.cell_archive import CellArchive
-from agrl.modules.cell_selection import CellSelector
+from agrl.modules.explore.archive import CellArchive
+from agrl.modules.explore.selectors import CellSelector
 
 
 class GoExploreCollector(BaseCollector):

@@ -9,7 +9,7 @@ import torch
 from torchrl.data import Bounded
 
 from agrl.modules import _rng
-from agrl.modules.goal_model import GoalModel, check_goal_batch
+from agrl.modules.goals.base import GoalModel, check_goal_batch
 
 
 class IdentityGoalModel(GoalModel):

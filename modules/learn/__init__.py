@@ -1,0 +1,17 @@
+"""Goal-conditioned learning: the goal transform (goals and rewards), the robot-frame goal,
+the TD3 actor-critic and update, and hindsight relabelling."""
+
+from agrl.modules.learn.actor_critic import make_exploration_policy, make_td3_actor_critic
+from agrl.modules.learn.goal_transform import GoalTransform
+from agrl.modules.learn.her import GoalRelabeler
+from agrl.modules.learn.robot_frame_goal import RobotFrameGoal
+from agrl.modules.learn.td3_update import TD3Update
+
+__all__ = [
+    "GoalRelabeler",
+    "GoalTransform",
+    "RobotFrameGoal",
+    "TD3Update",
+    "make_exploration_policy",
+    "make_td3_actor_critic",
+]
