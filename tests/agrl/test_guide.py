@@ -4,10 +4,8 @@ from tensordict.nn import TensorDictModule
 from torchrl.envs import InitTracker
 
 from agrl.factories import make_goal_env, make_planner
-from agrl.guide import GuidedCollectionPolicy
 from agrl.learn import run_learn
-from agrl.modules import CellArchive, load_goal_model
-from agrl.modules.learn.her import GoalRelabeler
+from agrl.modules import CellArchive, GoalRelabeler, GuidedCollectionPolicy, load_goal_model
 
 
 def _guided_env(room_run, cfg, fraction, num_envs=16):
@@ -38,8 +36,8 @@ def test_guided_episodes_aim_at_waypoints_and_keep_their_own_goal(
     assert (td.select(*own_goal.keys()) == own_goal).all()
     # ... the unguided robots aim at it, the guided ones at their first waypoint not yet
     # reached (a start within reach_radius of the first one aims at the next)
-    current = waypoints[torch.arange(len(waypoints)), guide.index]
-    assert torch.equal(guide.current_waypoint(), current)
+    current = waypoints[torch.arange(len(waypoints)), guide.follower.index]
+    assert torch.equal(guide.follower.current(), current)
     unguided = ~guide.guided
     assert torch.equal(td["action"][unguided], own_goal["observation"][unguided, -2:])
     guided = guide.guided
@@ -55,11 +53,11 @@ def test_guided_robots_move_on_to_the_next_waypoint_on_arrival(room_run, open_ro
     td = env.reset()
     guide(td)
     assert guide.guided.all()
-    index = guide.index.clone()
-    td["achieved_goal"] = guide.current_waypoint().clone()  # as if each robot were on it
+    index = guide.follower.index.clone()
+    td["achieved_goal"] = guide.follower.current().clone()  # as if each robot were on it
     td["is_init"] = torch.zeros_like(td["is_init"])
     guide(td)
-    assert torch.equal(guide.index, (index + 1).clamp(max=guide.waypoints.shape[1] - 1))
+    assert torch.equal(guide.follower.index, (index + 1).clamp(max=guide.waypoints.shape[1] - 1))
 
 
 def test_the_draw_of_guided_episodes_is_seeded(room_run, open_room, compose_config):

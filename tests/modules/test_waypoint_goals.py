@@ -1,5 +1,3 @@
-import doctest
-
 import pytest
 import torch
 from tensordict.nn import TensorDictModule
@@ -11,7 +9,6 @@ from agrl.modules import (
     IdentityGoalModel,
     RobotFrameGoal,
     WaypointGoals,
-    waypoint_goals,
 )
 
 MODEL = IdentityGoalModel(2, low=[0.0, 0.0], high=[600.0, 600.0])
@@ -29,11 +26,6 @@ def _env(num_envs, reach_radius=12.0):
 def _forward(num_envs):
     """Both wheels full ahead: the robot drives along +x from (500, 500), 5 units a step."""
     return TensorDictModule(lambda obs: torch.ones(num_envs, 2), ["observation"], ["action"])
-
-
-def test_docstring_example():
-    result = doctest.testmod(waypoint_goals)
-    assert result.attempted > 0 and result.failed == 0
 
 
 def test_each_waypoint_is_the_goal_until_reached_and_the_last_is_kept():

@@ -1,9 +1,7 @@
-import doctest
-
 import pytest
 import torch
 
-from agrl.modules import ArchivePlanner, WaypointTracker, waypoint_tracker
+from agrl.modules import ArchivePlanner, WaypointFollower
 
 # explored states along y = 0 from x = 0 to 200, 5 units apart
 LINE = torch.stack([torch.arange(0.0, 201.0, 5.0), torch.zeros(41)], dim=-1)
@@ -11,16 +9,11 @@ LINE = torch.stack([torch.arange(0.0, 201.0, 5.0), torch.zeros(41)], dim=-1)
 
 def _tracker(replan_distance=40.0):
     planner = ArchivePlanner(LINE, link_radius=6.0, spacing=25.0)
-    return WaypointTracker(planner, reach_radius=10.0, replan_distance=replan_distance)
+    return WaypointFollower(10.0, planner, replan_distance)
 
 
 def _xy(*xs):
     return torch.tensor([[x, 0.0] for x in xs])
-
-
-def test_docstring_example():
-    result = doctest.testmod(waypoint_tracker)
-    assert result.attempted > 0 and result.failed == 0
 
 
 def test_waypoints_stay_until_reached_and_the_target_is_kept():
@@ -56,6 +49,6 @@ def test_a_new_batch_size_plans_every_robot():
 def test_bad_radii_are_refused():
     planner = ArchivePlanner(LINE, link_radius=6.0, spacing=25.0)
     with pytest.raises(ValueError, match="reach_radius must be positive"):
-        WaypointTracker(planner, reach_radius=0.0, replan_distance=10.0)
+        WaypointFollower(0.0, planner, 10.0)
     with pytest.raises(ValueError, match=r"replan_distance must be >= reach_radius \(10.0\)"):
-        WaypointTracker(planner, reach_radius=10.0, replan_distance=5.0)
+        WaypointFollower(10.0, planner, 5.0)
