@@ -139,7 +139,7 @@ def test_edited_code_and_maps_invalidate_exactly_the_stages_that_depend_on_them(
 
     edit_source("agrl", "learn.py")  # read by learning and distillation (which imports it)
     assert changed() == {"learn", "distill"}
-    edit_source("agrl", "report.py")  # read by no stage
+    edit_source("report", "cli.py")  # agrl.report: read by no stage
     assert changed() == set()
     edit_source("goals", "vae.py")  # agrl.modules.goals: every stage imports it
     assert changed() == set(STAGES)

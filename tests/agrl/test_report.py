@@ -8,6 +8,7 @@ import pytest
 import scipy.stats
 from omegaconf import OmegaConf
 
+from agrl.cli import main
 from agrl.report import (
     BAD_INPUT,
     MannWhitney,
@@ -369,7 +370,7 @@ def test_cli_writes_the_report_and_skips_runs_without_metrics(tmp_path, capsys):
     stopped = root / "stopped"
     stopped.mkdir()
     OmegaConf.save(OmegaConf.create({"seed": 5}), stopped / "config.yaml")
-    assert main_report([str(root), "--group-by", "goal_space.kind"]) == 0
+    assert main(["report", str(root), "--group-by", "goal_space.kind"]) == 0
     captured = capsys.readouterr()
     assert f"skipping {stopped}" in captured.err
     assert "goal_space.kind=vqvae: 3 seeds" in captured.out
