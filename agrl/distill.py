@@ -7,12 +7,13 @@ nothing else, and most targets on ``dots`` need a detour. This stage turns the p
 the learned policy into a teacher and trains a *student* that gets exactly what the paper's
 policy gets (the observation and the target's code) with DAgger (Ross et al., 2011):
 
-1. the teacher (:class:`WaypointTeacher`): the learned actor aimed at a waypoint of the
-   archive's shortest path to its goal: with ``distill.teacher=track`` the current waypoint
-   of a path planned at the episode's start, followed as the waypoint evaluation follows
-   it and planned again from where the robot is once it strays ``distill.replan_distance``
-   (:class:`~agrl.modules.WaypointTracker`); with ``replan`` the waypoint one ``spacing``
-   ahead on the path from the current state, re-planned at every step
+1. the teacher (:class:`~agrl.modules.WaypointTeacher`): the learned actor aimed at a
+   waypoint of the archive's shortest path to its goal: with ``distill.teacher=track`` the
+   current waypoint of a path planned at the episode's start, followed as the waypoint
+   evaluation follows it and planned again from where the robot is once it strays
+   ``distill.replan_distance`` (:class:`~agrl.modules.WaypointFollower`); with ``replan``
+   the waypoint one ``spacing`` ahead on the path from the current state, re-planned at
+   every step
    (:meth:`~agrl.modules.ArchivePlanner.next_waypoints`);
 2. each iteration, ``distill.num_envs`` robots run one episode toward goals from the goal
    model's prior, as in training, from the env's start pose (``distill.start=fixed``, where
@@ -43,12 +44,10 @@ import torch
 from omegaconf import DictConfig
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModule, TensorDictSequential
-from torch import nn
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer, TensorSpec
 from torchrl.envs import TransformedEnv
 from torchrl.modules import MLP, TanhModule
 from torchrl.record.loggers import Logger
-from tqdm import tqdm
 
 from agrl.artifacts import write_csv, write_json, write_torch
 from agrl.discover import GOAL_MODEL_FILE
@@ -59,14 +58,15 @@ from agrl.factories import POLICY_GOAL, make_planner, make_stage_goal_env, waypo
 from agrl.learn import ACTOR_FILE, start_states
 from agrl.loggers import log_figures, log_metrics
 from agrl.modules import (
-    ArchivePlanner,
     CellArchive,
-    WaypointTracker,
+    GoalRelabeler,
+    WaypointFollower,
+    WaypointTeacher,
     load_goal_model,
     make_td3_actor_critic,
 )
 from agrl.modules.learn.actor_critic import single_action_spec
-from agrl.modules.learn.her import GoalRelabeler
+from agrl.progress import progress_bar
 from agrl.seeding import seed_torch, stream_generator
 
 STUDENT_FILE = "student.pt"
@@ -140,61 +140,6 @@ def make_student(
     )
 
 
-class WaypointTeacher:
-    """``td -> pre-tanh action``: the learned actor aimed at a waypoint of the archive's
-    shortest path from the state to its goal.
-
-    Args:
-        actor: the actor of :func:`~agrl.modules.make_td3_actor_critic` for a ``[-1, 1]``
-            action box (its module an MLP ending with a tanh).
-        relabeler: the env's goal inputs (writes a waypoint's code, policy goal and
-            robot-frame goal where the goal's were).
-        planner: the archive's shortest paths.
-        tracker: each robot's current waypoint on a path planned at its episode's start
-            (it reads ``"step_count"``); ``None``: the waypoint one ``spacing`` ahead on
-            the path from the current state
-            (:meth:`~agrl.modules.ArchivePlanner.next_waypoints`).
-
-    Raises:
-        ValueError: an actor whose module does not end with a tanh.
-    """
-
-    def __init__(
-        self,
-        actor: TensorDictModule,
-        relabeler: GoalRelabeler,
-        planner: ArchivePlanner,
-        tracker: WaypointTracker | None = None,
-    ) -> None:
-        layers = list(getattr(actor, "module", []))
-        if not layers or not isinstance(layers[-1], nn.Tanh):
-            raise ValueError(
-                "WaypointTeacher needs the actor of make_td3_actor_critic for a [-1, 1] action "
-                f"box (an MLP ending with nn.Tanh), got {type(actor).__name__}"
-            )
-        self.actor = actor
-        self.in_keys = list(actor.in_keys)
-        self.trunk = nn.Sequential(*layers[:-1])
-        self.relabeler = relabeler
-        self.planner = planner
-        self.tracker = tracker
-
-    @torch.no_grad()
-    def __call__(self, td: TensorDictBase) -> torch.Tensor:
-        inputs = td.exclude("next").clone()
-        achieved, goal = inputs["achieved_goal"], inputs["goal_state"]
-        if self.tracker is None:
-            waypoints = self.planner.next_waypoints(achieved, goal)
-        else:
-            waypoints = self.tracker(achieved, goal, first=inputs["step_count"] == 0)
-        self.relabeler.write_goal(inputs, waypoints, prefixes=((),))
-        return self.trunk(torch.cat([inputs[key] for key in self.in_keys], dim=-1))
-
-    def act(self, td: TensorDictBase) -> TensorDictBase:
-        """The teacher as a policy (writes ``"action"``)."""
-        return td.set("action", self(td).tanh())
-
-
 class DAggerPolicy:
     """Acts as the teacher with probability ``beta`` (per robot and step), else as the
     student, and labels every state with the teacher's pre-tanh action (``TEACHER_KEY``).
@@ -258,7 +203,7 @@ def _teacher(
     planner = make_planner(options, archive.goals)
     tracker = None
     if cfg.distill.teacher == "track":
-        tracker = WaypointTracker(planner, options.reach_radius, cfg.distill.replan_distance)
+        tracker = WaypointFollower(options.reach_radius, planner, cfg.distill.replan_distance)
     return WaypointTeacher(actor, GoalRelabeler(env), planner, tracker)
 
 
@@ -308,7 +253,7 @@ def run_distill(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) ->
 
     rows: list[dict[str, float]] = []
     result: EvalResult | None = None
-    bar = tqdm(range(options.iterations), desc="distill", unit="iter")
+    bar = progress_bar(range(options.iterations), desc="distill", unit="iter")
     for iteration in bar:
         policy.beta = options.beta_decay**iteration
         with torch.no_grad():

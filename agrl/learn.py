@@ -1,18 +1,22 @@
 """Stage 3, learn: one goal-conditioned TD3 policy on goals from the goal model's prior.
 
-The recipe, top to bottom (every hyper-parameter is in ``agrl/conf/learn/td3.yaml``):
+The recipe, top to bottom (every hyper-parameter is in ``agrl/conf/learn/td3.yaml``;
+:func:`run_learn` is this sequence of factories):
 
-1. the env of ``cfg.env`` with :class:`~agrl.modules.GoalTransform` (a goal code per episode
-   from the prior; reward ``mse`` or ``log``), ``learn.num_envs`` robots at once;
-2. a goal-conditioned actor and twin critics, Gaussian exploration noise on the actor;
-3. TorchRL's ``Collector`` gathers one episode per robot per batch (uniform random actions
-   for the first ``warmup_frames``) into a ``TensorDictReplayBuffer``;
-4. after each batch, ``updates_per_step`` x frames TD3 updates (TorchRL's ``TD3Loss``);
-5. every ``eval_every`` env steps the deterministic policy is evaluated on held-out targets
-   (:class:`~agrl.evaluate.Evaluator`; with ``env.waypoints`` also following waypoints
-   planned through the exploration archive), and every ``checkpoint_every`` the whole training
-   state is checkpointed atomically, so ``resume=true`` continues a killed run to the same
-   numbers.
+1. :func:`make_train_env`: the env of ``cfg.env`` with :class:`~agrl.modules.GoalTransform`
+   (a goal code per episode from the sampler of ``learn.goals``; the reward of ``reward``),
+   ``learn.num_envs`` robots at once;
+2. :func:`make_agent`: a goal-conditioned actor and twin critics, Gaussian exploration noise
+   on the actor, TorchRL's ``TD3Loss`` with its optimisers;
+3. :func:`make_buffer` and :func:`make_collector`: TorchRL's ``Collector`` gathers one
+   episode per robot per batch (uniform random actions for the first ``warmup_frames``) into
+   a ``TensorDictReplayBuffer`` (TorchRL's HER buffer with ``learn.her``);
+4. after each batch, ``updates_per_step`` x frames TD3 updates;
+5. :class:`LearnEvaluation`: every ``eval_every`` env steps the deterministic policy is
+   evaluated on held-out targets (:class:`~agrl.evaluate.Evaluator`; with ``env.waypoints``
+   also following waypoints planned through the exploration archive), and every
+   ``checkpoint_every`` the whole training state is checkpointed atomically, so
+   ``resume=true`` continues a killed run to the same numbers.
 
 Writes ``metrics.csv``, ``eval.json``, ``learning_curve.png``, ``trajectories.png``
 (and ``trajectories_waypoints.png``), ``checkpoints/`` and the final actor's parameters
@@ -34,12 +38,12 @@ import matplotlib.pyplot as plt
 import torch
 from omegaconf import DictConfig, OmegaConf
 from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModule, TensorDictSequential
 from tensordict.utils import NestedKey
 from torchrl.collectors import Collector
 from torchrl.data import HERReplayBuffer, LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs import InitTracker
 from torchrl.record.loggers import Logger
-from tqdm import tqdm
 
 from agrl.artifacts import file_hashes, write_csv, write_json, write_torch
 from agrl.discover import GOAL_MODEL_FILE
@@ -47,10 +51,12 @@ from agrl.envs.plotting import save_figure, save_trajectories_png
 from agrl.evaluate import EvalResult, Evaluator, TargetReconstruction
 from agrl.explore import ARCHIVE_DIR
 from agrl.factories import POLICY_GOAL, make_planner, make_stage_goal_env, waypoint_options
-from agrl.guide import GuidedCollectionPolicy
 from agrl.loggers import log_figures, log_metrics
 from agrl.modules import (
     CellArchive,
+    GoalModel,
+    GoalRelabeler,
+    GuidedCollectionPolicy,
     TD3Update,
     load_goal_model,
     make_exploration_policy,
@@ -58,7 +64,7 @@ from agrl.modules import (
     make_td3_actor_critic,
 )
 from agrl.modules._checksum import sha256_file
-from agrl.modules.learn.her import GoalRelabeler
+from agrl.progress import progress_bar
 from agrl.seeding import seed_torch, stream_seed
 
 CHECKPOINT_DIR = "checkpoints"
@@ -177,18 +183,19 @@ def start_states(
     base.set_start_states(states[valid])
 
 
-def _make_buffer(
-    cfg: DictConfig, env: Any, loss_keys: list[NestedKey]
+def make_buffer(
+    cfg: DictConfig, env: Any, loss_keys: list[NestedKey], extra_keys: list[NestedKey] = ()
 ) -> tuple[TensorDictReplayBuffer, list[NestedKey]]:
     """The replay buffer (with ``learn.her``, TorchRL's HER buffer relabelling goal features)
-    and the entries it stores of each transition: the TD3 loss's inputs and what relabelling
-    reads and rewrites. The rest of a collected batch (truncation flags, step counts,
-    trajectory ids, ...) is never read, and every stored entry costs time at each sample."""
+    and the entries it stores of each transition: the TD3 loss's inputs, what relabelling
+    reads and rewrites, and ``extra_keys``. The rest of a collected batch (truncation flags,
+    step counts, trajectory ids, ...) is never read, and every stored entry costs time at
+    each sample."""
     learn = cfg.learn
     storage = LazyTensorStorage(learn.buffer_size, device=cfg.device)
     if not learn.her:
         buffer = TensorDictReplayBuffer(storage=storage, batch_size=learn.batch_size)
-        return buffer, loss_keys
+        return buffer, list(dict.fromkeys([*loss_keys, *extra_keys]))
     if learn.buffer_size < learn.env_steps:
         # TorchRL 0.15's HERReplayBuffer fails ("Boolean value of Tensor ... is ambiguous")
         # on its first sample after the storage wraps around: refuse before hours of training.
@@ -207,7 +214,7 @@ def _make_buffer(
         storage=storage,
         batch_size=learn.batch_size,
     )
-    return buffer, list(dict.fromkeys([*loss_keys, *relabeler.keys]))
+    return buffer, list(dict.fromkeys([*loss_keys, *relabeler.keys, *extra_keys]))
 
 
 class RewardTemperature:
@@ -355,24 +362,38 @@ class Checkpointer:
         return torch.load(self.path / "state.pt", weights_only=False)
 
 
-def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> EvalResult:
-    """Trains and evaluates the policy of ``cfg`` on ``run_dir/goal_model.pt`` (streams the
-    ``train/...``, ``eval/...`` and ``charts/SPS`` metrics to ``logger``)."""
-    learn = cfg.learn
-    goal_model = load_goal_model(run_dir / GOAL_MODEL_FILE, device=cfg.device)
-    seed_torch(cfg.seed, "learn")
-    archive = _archive(cfg, run_dir)
+@dataclasses.dataclass
+class Agent:
+    """The learner: the actor and twin critics, the exploring behaviour policy (the actor
+    with Gaussian noise) and the TD3 update over them."""
+
+    actor: TensorDictModule
+    critic: TensorDictModule
+    policy: TensorDictSequential
+    update: TD3Update
+
+
+def make_train_env(cfg: DictConfig, goal_model: GoalModel, archive: CellArchive | None) -> Any:
+    """The training env: ``learn.num_envs`` robots with the goal transform drawing each
+    episode's goal from the sampler of ``learn.goals``, starting where ``learn.start`` says."""
     sampler = make_goal_sampler(
-        learn.goals,
+        cfg.learn.goals,
         goal_model,
         archive.goals if archive is not None else None,
         seed=stream_seed(cfg.seed, "learn", "prior_fit"),
     )
-    env = make_stage_goal_env(cfg, goal_model, learn.num_envs, "learn", sampler)
+    env = make_stage_goal_env(cfg, goal_model, cfg.learn.num_envs, "learn", sampler)
     start_states(cfg, archive, env)
-    observation_dim = env.observation_spec["observation"].shape[-1]
+    return env
+
+
+def make_agent(cfg: DictConfig, env: Any, goal_model: GoalModel) -> Agent:
+    """The actor-critic of ``learn.actor_hidden``/``critic_hidden``, its exploration noise
+    (``learn.exploration_sigma`` annealed to ``exploration_sigma_end`` over the run) and
+    TorchRL's TD3 loss with its optimisers."""
+    learn = cfg.learn
     actor, critic = make_td3_actor_critic(
-        observation_dim,
+        env.observation_spec["observation"].shape[-1],
         goal_model.code_dim,
         env.action_spec,
         actor_hidden=tuple(learn.actor_hidden),
@@ -400,75 +421,76 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
         critic_lr=learn.critic_lr,
         loss_function=learn.loss_function,
     )
-    temperature = RewardTemperature(cfg, env)
-    buffer, stored_keys = _make_buffer(cfg, env, update.loss.in_keys)
-    stored_keys = list(dict.fromkeys([*stored_keys, *temperature.keys]))
+    return Agent(actor, critic, policy, update)
+
+
+def make_collector(
+    cfg: DictConfig, env: Any, policy: Any, archive: CellArchive | None
+) -> tuple[Collector, GuidedCollectionPolicy | None]:
+    """TorchRL's collector of one episode per robot per batch, every batch starting with a
+    reset of all robots (the batch boundaries are then exact checkpoint points), with uniform
+    random actions for the first ``learn.warmup_frames``; its policy the planner-guided one
+    when ``learn.guide_fraction`` > 0 (returned too, for its checkpointed state)."""
     guide = _guide(cfg, env, policy, archive)
-    # One episode per robot per batch, every batch starting with a reset of all robots: the
-    # batch boundaries are then exact checkpoint points.
-    frames_per_batch = learn.num_envs * env.base_env.max_steps
     collector = Collector(
         env,
         policy if guide is None else guide,
-        frames_per_batch=frames_per_batch,
-        total_frames=learn.env_steps,
-        init_random_frames=learn.warmup_frames,
+        frames_per_batch=cfg.learn.num_envs * env.base_env.max_steps,
+        total_frames=cfg.learn.env_steps,
+        init_random_frames=cfg.learn.warmup_frames,
         reset_at_each_iter=True,
         auto_register_policy_transforms=False,  # the policy keeps no recurrent state
     )
-    evaluator = Evaluator(cfg, goal_model, archive.goals if archive is not None else None)
-    progress = Progress(next_eval=learn.eval_every, next_checkpoint=learn.checkpoint_every)
-    checkpointer = Checkpointer(run_dir)
+    return collector, guide
 
-    if cfg.resume and checkpointer.exists():
-        state = checkpointer.load(buffer)
-        update.load_state_dict(state["update"])
-        policy.load_state_dict(state["policy"])
-        collector.load_state_dict(state["collector"])
-        env.base_env.load_state_dict(state["base_env"])
-        torch.set_rng_state(state["torch_rng"])
-        progress = Progress(**state["progress"])
-        if guide is not None:
-            guide.set_rng_state(state["guide_rng"])
 
-    def checkpoint() -> None:
-        state = {
-            "update": update.state_dict(),
-            "policy": policy.state_dict(),
-            "collector": collector.state_dict(),
-            "base_env": env.base_env.state_dict(),
-            "torch_rng": torch.get_rng_state(),
-            "progress": dataclasses.asdict(progress),
-        }
-        if guide is not None:
-            state["guide_rng"] = guide.rng_state()
-        checkpointer.save(state, buffer, progress.frames)
+class LearnEvaluation:
+    """The evaluations made during training (direct, and following waypoints when the env
+    has ``env.waypoints``): each appends a row to ``metrics.csv`` and redraws the trajectory
+    figures.
 
-    columns = METRIC_NAMES
-    evaluations = [("direct", evaluator, TRAJECTORY_FIGURE, "eval/", None)]
-    if evaluator.waypoints is not None:
-        columns += WAYPOINT_METRIC_NAMES
-        evaluations.append(
-            (
-                "waypoints",
-                evaluator.follow_waypoints,
-                WAYPOINT_FIGURE,
-                WAYPOINT_PREFIX,
-                evaluator.waypoints[:16],
-            )
-        )
+    Args:
+        cfg: the run's config.
+        goal_model: encodes the held-out targets.
+        archive: plans the waypoints (when enabled).
+        run_dir: where the metrics and figures go.
+        logger: streams the ``eval/...`` metrics.
+    """
 
-    def evaluate(frames: int, train: dict[str, float], sps: float) -> dict[str, EvalResult]:
-        """Evaluates, appends a row to ``metrics.csv`` and redraws the trajectory figures."""
+    def __init__(
+        self,
+        cfg: DictConfig,
+        goal_model: GoalModel,
+        archive: CellArchive | None,
+        run_dir: Path,
+        logger: Logger | None,
+    ) -> None:
+        self.evaluator = Evaluator(cfg, goal_model, archive.goals if archive is not None else None)
+        self.run_dir = run_dir
+        self.logger = logger
+        evaluator = self.evaluator
+        self.columns = METRIC_NAMES
+        self.evaluations = [("direct", evaluator, TRAJECTORY_FIGURE, "eval/", None)]
+        if evaluator.waypoints is not None:
+            self.columns += WAYPOINT_METRIC_NAMES
+            follow = evaluator.follow_waypoints
+            drawn = evaluator.waypoints[:16]
+            self.evaluations.append(("waypoints", follow, WAYPOINT_FIGURE, WAYPOINT_PREFIX, drawn))
+
+    def __call__(
+        self, actor: Any, progress: Progress, train: dict[str, float], sps: float
+    ) -> dict[str, EvalResult]:
+        """Evaluates ``actor``, records the results in ``progress`` and ``metrics.csv``."""
+        frames = progress.frames
         results, metrics = {}, {}
-        for name, run, figure, prefix, waypoints in evaluations:
+        for name, run, figure, prefix, waypoints in self.evaluations:
             results[name], rollout = run(actor, frames)
             metrics.update(results[name].as_metrics(prefix))
             save_trajectories_png(
-                run_dir / figure,
-                evaluator.base_env,
+                self.run_dir / figure,
+                self.evaluator.base_env,
                 rollout["next", "achieved_goal"][:16],
-                goals=evaluator.targets[:16],
+                goals=self.evaluator.targets[:16],
                 title=f"{name} evaluation at {frames} env steps: "
                 f"success {results[name].success:.2f}",
                 waypoints=waypoints,
@@ -477,13 +499,90 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
         row = {"env_steps": frames, "updates": progress.updates, "seconds": progress.seconds}
         row.update({**metrics, **train, "charts/SPS": sps})
         progress.rows.append(row)
-        log_metrics(logger, metrics, step=frames)
-        write_csv(
-            run_dir / METRICS_CSV, columns, [[r.get(k, "") for k in columns] for r in progress.rows]
-        )
+        log_metrics(self.logger, metrics, step=frames)
+        rows = [[r.get(k, "") for k in self.columns] for r in progress.rows]
+        write_csv(self.run_dir / METRICS_CSV, self.columns, rows)
         return results
 
-    bar = tqdm(
+
+def _training_state(
+    agent: Agent, collector: Collector, env: Any, guide: Any, progress: Progress
+) -> dict[str, Any]:
+    """Everything a checkpoint holds besides the replay buffer."""
+    state = {
+        "update": agent.update.state_dict(),
+        "policy": agent.policy.state_dict(),
+        "collector": collector.state_dict(),
+        "base_env": env.base_env.state_dict(),
+        "torch_rng": torch.get_rng_state(),
+        "progress": dataclasses.asdict(progress),
+    }
+    if guide is not None:
+        state["guide_rng"] = guide.rng_state()
+    return state
+
+
+def _restore(
+    state: dict[str, Any], agent: Agent, collector: Collector, env: Any, guide: Any
+) -> Progress:
+    """Puts a checkpoint's state back into the parts and returns its progress."""
+    agent.update.load_state_dict(state["update"])
+    agent.policy.load_state_dict(state["policy"])
+    collector.load_state_dict(state["collector"])
+    env.base_env.load_state_dict(state["base_env"])
+    torch.set_rng_state(state["torch_rng"])
+    if guide is not None:
+        guide.set_rng_state(state["guide_rng"])
+    return Progress(**state["progress"])
+
+
+def _write_outputs(
+    cfg: DictConfig,
+    run_dir: Path,
+    logger: Logger | None,
+    agent: Agent,
+    evaluation: LearnEvaluation,
+    progress: Progress,
+) -> EvalResult:
+    """``eval.json`` (from the last evaluation), ``actor.pt`` and the learning curve."""
+    # From the last evaluation, which a run killed after its last checkpoint made before.
+    results = {name: EvalResult(**values) for name, values in progress.results.items()}
+    if not results:
+        raise ValueError("learn.env_steps is smaller than one batch: nothing was trained")
+    reconstruction = evaluation.evaluator.reconstruction
+    summary = dataclasses.asdict(results["direct"])
+    if "waypoints" in results:
+        summary["waypoints"] = dataclasses.asdict(results["waypoints"])
+    summary["target_reconstruction"] = dataclasses.asdict(reconstruction)
+    write_json(run_dir / EVAL_JSON, summary)
+    write_torch(run_dir / ACTOR_FILE, agent.actor.state_dict())
+    title = f"{cfg.goal_space.kind} goals, {cfg.reward} reward"
+    _learning_curve(run_dir / CURVE_FIGURE, progress.rows, title, reconstruction)
+    figures = [CURVE_FIGURE, TRAJECTORY_FIGURE]
+    figures += [WAYPOINT_FIGURE] if "waypoints" in results else []
+    log_figures(logger, [run_dir / f for f in figures])
+    return results["direct"]
+
+
+def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> EvalResult:
+    """Trains and evaluates the policy of ``cfg`` on ``run_dir/goal_model.pt`` (streams the
+    ``train/...``, ``eval/...`` and ``charts/SPS`` metrics to ``logger``)."""
+    learn = cfg.learn
+    goal_model = load_goal_model(run_dir / GOAL_MODEL_FILE, device=cfg.device)
+    seed_torch(cfg.seed, "learn")
+    archive = _archive(cfg, run_dir)
+    env = make_train_env(cfg, goal_model, archive)
+    agent = make_agent(cfg, env, goal_model)
+    temperature = RewardTemperature(cfg, env)
+    buffer, stored_keys = make_buffer(cfg, env, agent.update.loss.in_keys, temperature.keys)
+    collector, guide = make_collector(cfg, env, agent.policy, archive)
+    evaluation = LearnEvaluation(cfg, goal_model, archive, run_dir, logger)
+    checkpointer = Checkpointer(run_dir)
+    progress = Progress(next_eval=learn.eval_every, next_checkpoint=learn.checkpoint_every)
+    if cfg.resume and checkpointer.exists():
+        progress = _restore(checkpointer.load(buffer), agent, collector, env, guide)
+
+    bar = progress_bar(
         total=learn.env_steps, initial=progress.frames, desc="learn", unit="step", mininterval=1.0
     )
     temperature.update(progress.frames)
@@ -491,7 +590,7 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
     for batch in collector:
         progress.frames += batch.numel()
         buffer.extend(batch.select(*stored_keys).reshape(-1))
-        policy[-1].step(batch.numel())
+        agent.policy[-1].step(batch.numel())
         train = {
             "train/reward": float(batch["next", "reward"].mean()),
             "train/goal_valid": float(
@@ -502,43 +601,26 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
         temperature.update(progress.frames)  # for the next episodes and the updates below
         if progress.frames > learn.warmup_frames:
             steps = round(learn.updates_per_step * batch.numel())
-            losses = [update(temperature.fresh(buffer.sample())) for _ in range(steps)]
+            losses = [agent.update(temperature.fresh(buffer.sample())) for _ in range(steps)]
             progress.updates += steps
             train.update(_mean_losses(losses))
         elapsed = time.perf_counter() - tic
         progress.seconds += elapsed
-        log_metrics(logger, {**train, "charts/SPS": batch.numel() / elapsed}, step=progress.frames)
+        sps = batch.numel() / elapsed
+        log_metrics(logger, {**train, "charts/SPS": sps}, step=progress.frames)
         if progress.frames >= progress.next_eval or progress.frames >= learn.env_steps:
-            results = evaluate(progress.frames, train, batch.numel() / elapsed)
+            results = evaluation(agent.actor, progress, train, sps)
             progress.next_eval += learn.eval_every
             bar.set_postfix(
                 {f"{name}_success": f"{r.success:.2f}" for name, r in results.items()},
                 median=f"{results['direct'].final_distance_median:.1f}",
             )
         if progress.frames >= progress.next_checkpoint:
-            checkpoint()
+            state = _training_state(agent, collector, env, guide, progress)
+            checkpointer.save(state, buffer, progress.frames)
             progress.next_checkpoint += learn.checkpoint_every
         bar.update(progress.frames - bar.n)
         tic = time.perf_counter()
     bar.close()
     collector.shutdown()
-    # From the last evaluation, which a run killed after its last checkpoint made before.
-    results = {name: EvalResult(**values) for name, values in progress.results.items()}
-    if not results:
-        raise ValueError("learn.env_steps is smaller than one batch: nothing was trained")
-    result = results["direct"]
-    summary = dataclasses.asdict(result)
-    if "waypoints" in results:
-        summary["waypoints"] = dataclasses.asdict(results["waypoints"])
-    summary["target_reconstruction"] = dataclasses.asdict(evaluator.reconstruction)
-    write_json(run_dir / EVAL_JSON, summary)
-    write_torch(run_dir / ACTOR_FILE, actor.state_dict())
-    title = f"{cfg.goal_space.kind} goals, {cfg.reward} reward"
-    _learning_curve(run_dir / CURVE_FIGURE, progress.rows, title, evaluator.reconstruction)
-    figures = [
-        CURVE_FIGURE,
-        TRAJECTORY_FIGURE,
-        *([WAYPOINT_FIGURE] if "waypoints" in results else []),
-    ]
-    log_figures(logger, [run_dir / f for f in figures])
-    return result
+    return _write_outputs(cfg, run_dir, logger, agent, evaluation, progress)
