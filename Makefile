@@ -23,7 +23,7 @@ test-slow: $(STAMP)
 	$(PY) -m pytest -q -m slow
 
 run: $(STAMP)
-	$(VENV)/bin/agrl run
+	$(VENV)/bin/agrl run experiment=dots_distill
 
 bench: $(STAMP)
 	for f in bench/*.py; do echo "== $$f"; $(PY) $$f || exit 1; done

@@ -1,9 +1,9 @@
-# AGRL against AGRL- on the `alley` corridor map (the original code's 1-D latent VAE,
-# agrl/conf/tuning/diffdrive_alley_vae.yaml).
+# AGRL against AGRL- on the `alley` corridor map, with the authors' code's 1-D latent VAE for
+# the corridor maps (experiment alley, agrl/conf/experiment/alley.yaml).
 #   agrl recipe alley [overrides]
 defaults:
   - config
-  - override env: diffdrive_alley
+  - override experiment: alley
   - override hydra/launcher: joblib
   - _self_
 

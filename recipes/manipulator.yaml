@@ -1,8 +1,9 @@
-# The paper's Fig. 7: AGRL, AGRL- and joint-space TD3 on the 7-DOF arm in its capsule.
+# The paper's Fig. 7: AGRL, AGRL- and joint-space TD3 on the 7-DOF arm in its capsule, each
+# with the arm's settings for its goal space: experiment arm for the VAE of AGRL and AGRL-
+# (configuration/arm.yaml selects it), arm_joint for joint-space TD3 (joint_space.yaml).
 #   agrl recipe manipulator [overrides]      then: agrl report multirun/manipulator
 defaults:
   - config                     # agrl's main config (agrl/conf/config.yaml)
-  - override env: arm_capsule
   - override hydra/launcher: joblib
   - _self_
 
@@ -18,5 +19,5 @@ hydra:
     n_jobs: 2                  # local processes at once (the cores of a 2-core machine)
   sweeper:
     params:
-      +configuration: agrl,agrl_minus,joint_space
+      +configuration: '[agrl,arm],[agrl_minus,arm],joint_space'  # [a,b]: both in one job
       seed: range(0,3)

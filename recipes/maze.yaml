@@ -1,9 +1,9 @@
-# AGRL against AGRL- on the `maze` corridor map (the original code's 1-D latent VAE,
-# agrl/conf/tuning/diffdrive_maze_vae.yaml).
+# AGRL against AGRL- on the `maze` corridor map, with the authors' code's 1-D latent VAE for
+# the corridor maps (experiment maze, agrl/conf/experiment/maze.yaml).
 #   agrl recipe maze [overrides]
 defaults:
   - config
-  - override env: diffdrive_maze
+  - override experiment: maze
   - override hydra/launcher: joblib
   - _self_
 

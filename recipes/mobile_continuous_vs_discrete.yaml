@@ -1,10 +1,10 @@
-# The paper's Fig. 8: continuous (VAE) against discrete (VQ-VAE) goal spaces on `dots`.
+# The paper's Fig. 8: continuous (VAE) against discrete (VQ-VAE) goal spaces on `dots`, with
+# no experiment: agrl/conf/learn/td3.yaml's TD3 settings, not experiment=dots_distill's.
 #   agrl recipe mobile_continuous_vs_discrete [overrides]
 defaults:
   - config
   - override env: diffdrive_dots
   - override hydra/launcher: joblib
-  - override tuning_reward: null  # the paper's TD3 settings, not the mse reward's recipe on dots
   - _self_
 
 recipe: mobile_continuous_vs_discrete

@@ -1,12 +1,12 @@
 # The paper's Fig. 9: the -MSE reward (eq. 7) against the decoder log-likelihood (eq. 6)
 # on `dots`, with AGRL's Go-Explore archive and VAE; plus the bounded exp(-d / sigma2) that
-# the original code trained with.
+# the original code trained with. No experiment: agrl/conf/learn/td3.yaml's TD3 settings for
+# every reward, not experiment=dots_distill's.
 #   agrl recipe rewards [overrides]
 defaults:
   - config
   - override env: diffdrive_dots
   - override hydra/launcher: joblib
-  - override tuning_reward: null  # the paper's TD3 settings, not the mse reward's recipe on dots
   - _self_
 
 recipe: rewards

@@ -1,5 +1,6 @@
 # agrl's main config: `agrl <stage> [group=choice] [key=value]` (Hydra overrides).
 defaults:
+  - base_config                # the schema (agrl/conf/schema.py): types and choices checked
   - reward: mse                # mse: -||s - mu_s(z)||^2 (paper eq. 7) | log: log q(s|z) (eq. 6)
                                # | distance: -||s - mu_s(z)|| (the original code's on the arm)
                                # | exp: exp(-||s - mu_s(z)|| / reward_sigma2) (the original code's)
@@ -11,14 +12,16 @@ defaults:
   - distill: dagger             # agrl distill: the waypoint agent taught to a goal-only policy
   - logger: csv                # csv | wandb | none (metric streams; metrics.csv is always written)
   - _self_
-  # Per-robot settings (the corridor maps' VAE; the arm's VAE and HER), when they exist.
-  - optional tuning: ${env}_${goal_space}
-  # Per-robot learning recipes of a reward (the mse reward's on `dots`), when they exist;
-  # `~tuning_reward` on the command line leaves them out (the paper's TD3 settings).
-  - optional tuning_reward: ${env}_${goal_space}_${reward}
-  # Named settings of a whole experiment, chosen on the command line and applied last:
-  # paper | original (the paper's text / its authors' code, mobile robot) | paper_arm |
-  # original_arm; agrl/conf/experiment/ says where each setting comes from.
+  # Named settings of a whole experiment, chosen on the command line and applied last (a
+  # list applies several: 'experiment=[maze,paper]'); agrl/conf/experiment/ says where each
+  # setting comes from. Without one, `agrl run` is the choices above with their own files'
+  # settings (on `dots`: the VAE with agrl/conf/learn/td3.yaml's plain TD3, no HER).
+  #   dots_distill: the mse reward's recipe on `dots`, distilled (`make run`)
+  #   maze | alley: the corridor maps with the authors' code's VAE for them
+  #   arm: the arm's VAE, exp reward and HER | arm_vqvae | arm_joint: its other goal spaces
+  #   | arm_her: the arm's learning settings alone
+  #   paper | original: the paper's text / its authors' code on the mobile robot
+  #   paper_arm | original_arm: the same on the arm
   - experiment: null
 
 reward_sigma2: 100.0           # temperature of the exp reward, goal-feature units
@@ -26,7 +29,7 @@ recipe: adhoc                  # the experiment this run belongs to (recipes set
 label: ${env.name}-${explore.kind}-${goal_space.kind}-${reward}  # the configuration's name
 seed: 0                        # seeds every generator of every stage
 run_stages: [explore, discover, learn]  # what `agrl run` runs, in order (+ distill: the
-                               # waypoint agent distilled after learning, as on `dots` with mse)
+                               # waypoint agent distilled after learning: experiment=dots_distill)
 device: cpu                    # cpu | cuda | cuda:N
 threads: null                  # torch CPU threads (null: torch's default, every core)
 run_dir: ${agrl_run_dir:runs,${resume}}  # runs/<date>_<time>; with resume=true the latest

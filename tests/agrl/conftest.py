@@ -6,8 +6,10 @@ from hydra import compose, initialize_config_module
 from omegaconf import DictConfig
 from PIL import Image
 
-# A small open room around the start pose: goals are reachable in a few steps.
+# A small open room around the start pose: goals are reachable in a few steps (with make run's
+# learning settings, experiment=dots_distill).
 OPEN_ROOM = [
+    "experiment=dots_distill",
     "env.max_steps=30",
     "env.start=[500.0,500.0,0.0]",
     "explore.env_steps=9600",
@@ -23,8 +25,10 @@ OPEN_ROOM = [
 ]
 
 
-# A whole pipeline in seconds: two learning batches, evaluated and checkpointed after each.
+# A whole pipeline in seconds: two learning batches, evaluated and checkpointed after each
+# (make run's experiment, so `agrl run` ends with distillation).
 TINY_PIPELINE = [
+    "experiment=dots_distill",
     "explore.env_steps=6400",
     "explore.num_envs=32",
     "explore.explore_steps=40",
@@ -37,7 +41,7 @@ TINY_PIPELINE = [
     "learn.checkpoint_every=640",
     "learn.eval_targets=16",
     "learn.batch_size=64",
-    "distill.iterations=1",  # `agrl run` distils on dots with the mse reward (run_stages)
+    "distill.iterations=1",
     "distill.num_envs=8",
     "distill.steps_per_iteration=5",
 ]

@@ -30,9 +30,9 @@ def run_dir(tmp_path, discovered_dots):
 def test_bad_command_lines(tmp_path, capsys):
     assert main(["fly"]) == CONFIG_ERROR
     _refused(capsys, "unknown stage 'fly'")
-    # Hydra's own words (several lines) for a key that is not in the config at all.
+    # A key that is not in the config at all: Hydra refuses it as it composes.
     assert main(["explore", "explore.no_such_key=1", f"run_dir={tmp_path}"]) == CONFIG_ERROR
-    capsys.readouterr()
+    _refused(capsys, "explore.no_such_key: unknown key: explore has no setting 'no_such_key'")
     assert main(["explore", "env.map=/no/such/map.png", f"run_dir={tmp_path / 'x'}"]) == 2
     _refused(capsys, "neither a built-in map")
 
@@ -49,7 +49,7 @@ def test_bad_command_lines(tmp_path, capsys):
         ("distill.teacher=oracle", "distill.teacher='oracle': expected one of "),
         ("learn.her_ratio=1.5", "learn.her_ratio=1.5: expected a number in [0, 1]"),
         ("distill.start=anywhere", "distill.start='anywhere': expected one of "),
-        ("distill.beta_decay=2", "distill.beta_decay=2: expected a number in [0, 1]"),
+        ("distill.beta_decay=2", "distill.beta_decay=2.0: expected a number in [0, 1]"),
         ("distill.beta_decay=-0.5", "distill.beta_decay=-0.5: expected a number in [0, 1]"),
         # TorchRL reads a negative total as unbounded: this trained forever.
         ("learn.env_steps=-100", "learn.env_steps=-100: expected an integer >= 1"),
@@ -57,17 +57,19 @@ def test_bad_command_lines(tmp_path, capsys):
         ("learn.batch_size=0", "learn.batch_size=0: expected an integer >= 1"),
         ("seed=-1", "seed=-1: expected an integer >= 0"),
         ("threads=0", "threads=0: expected an integer >= 1"),
-        ("explore.repeat_action_prob=1", "explore.repeat_action_prob=1: expected a number in"),
+        ("explore.repeat_action_prob=1", "explore.repeat_action_prob=1.0: expected a number in"),
         ("explore.selection=best", "explore.selection='best': expected one of "),
         ("goal_space.model.latent_dim=0", "goal_space.model.latent_dim=0: expected an integer"),
         ("goal_space.model.hidden_sizes=[64,-1]", "goal_space.model.hidden_sizes=[64, -1]: "),
-        ("goal_space.train.lr=0", "goal_space.train.lr=0: expected a number > 0"),
+        ("goal_space.model.hidden_sizes=[64,x]", "goal_space.model.hidden_sizes[1]: Value 'x'"),
+        ("threads=abc", "threads='abc': expected an integer >= 1"),
+        ("goal_space.train.lr=0", "goal_space.train.lr=0.0: expected a number > 0"),
         ("env.max_steps=0", "env.max_steps=0: expected an integer >= 1"),
         ("env.cell.kind=hexagon", "env.cell.kind='hexagon': expected one of distance, grid"),
-        ("reward_sigma2=0", "reward_sigma2=0: expected a number > 0"),
+        ("reward_sigma2=0", "reward_sigma2=0.0: expected a number > 0"),
         ("reward=huber", "reward='huber': expected one of distance, exp, log, mse"),
         ("env=mars", "env='mars': expected one of arm_capsule, diffdrive_alley, "),
-        ("experiment=mine", "experiment='mine': expected one of original, original_arm, "),
+        ("experiment=mine", "experiment='mine': expected one of alley, arm, arm_her, "),
         ("+learn.lr=0.1", "learn.lr: unknown key"),
     ],
 )

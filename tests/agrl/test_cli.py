@@ -18,7 +18,7 @@ TINY = [
     "learn.warmup_frames=800",
     "learn.eval_targets=16",
     "learn.batch_size=64",
-    "distill.iterations=1",  # agrl run distils on dots with the mse reward (run_stages)
+    "distill.iterations=1",  # experiment=dots_distill's run_stages end with distill
     "distill.num_envs=16",
     "distill.steps_per_iteration=5",
 ]
@@ -26,7 +26,7 @@ TINY = [
 
 def test_explore_and_discover_write_their_artifacts(tmp_path):
     run_dir = tmp_path / "run"
-    assert main(["run", f"run_dir={run_dir}", *TINY]) == 0
+    assert main(["run", f"run_dir={run_dir}", *TINY, "experiment=dots_distill"]) == 0
     archive = TensorDict.load_memmap(run_dir / "archive")
     assert archive["achieved_goal"].shape[-1] == 2 and len(archive) > 100
     coverage = (run_dir / "coverage.csv").read_text().splitlines()
@@ -41,12 +41,14 @@ def test_explore_and_discover_write_their_artifacts(tmp_path):
     for figure in ("exploration.png", "goal_space.png", "learning_curve.png", "trajectories.png"):
         assert (run_dir / figure).stat().st_size > 10_000
     assert "seed: 0" in (run_dir / "config.yaml").read_text()
-    # on dots with the mse reward, `run` also distils its waypoint agent into a student
+    # make run's experiment also distils its waypoint agent into a student
     assert json.loads((run_dir / "distill.json").read_text())["student"]["n_targets"] == 16
     assert json.loads((run_dir / "stages" / "distill.json").read_text())["finished"]
 
 
-@pytest.mark.parametrize("overrides", [["~tuning_reward"], ["run_stages=[explore,discover,learn]"]])
+@pytest.mark.parametrize(
+    "overrides", [[], ["experiment=dots_distill", "run_stages=[explore,discover,learn]"]]
+)
 def test_run_stops_after_learning_unless_run_stages_says_otherwise(tmp_path, overrides):
     run_dir = tmp_path / "run"
     assert main(["run", f"run_dir={run_dir}", *TINY, *overrides]) == 0
@@ -80,27 +82,26 @@ def test_uniform_baseline_on_the_arm(tmp_path):
 
 def test_the_whole_pipeline_on_the_arm(tmp_path):
     run_dir = tmp_path / "arm_run"
-    arm = ["env=arm_capsule", "env.max_steps=20", "explore.explore_steps=20"]
+    arm = ["env=arm_capsule", "experiment=arm", "env.max_steps=20", "explore.explore_steps=20"]
     assert main(["run", f"run_dir={run_dir}", *TINY, *arm]) == 0
     evaluation = json.loads((run_dir / "eval.json").read_text())
     assert evaluation["n_targets"] == 16 and 0.0 <= evaluation["success"] <= 1.0
 
 
-def test_the_arm_learns_with_its_own_defaults_unless_overridden(compose_config):
-    for goal_space in ("vae", "vqvae", "joint"):
-        cfg = compose_config("env=arm_capsule", f"goal_space={goal_space}")
+def test_the_arm_experiments_set_its_learning_settings_unless_overridden(compose_config):
+    for experiment, goal_space in (("arm", "vae"), ("arm_vqvae", "vqvae"), ("arm_joint", "joint")):
+        cfg = compose_config(f"experiment={experiment}")
+        assert (cfg.env.name, cfg.goal_space.kind) == ("arm_capsule", goal_space)
         assert (cfg.reward, cfg.reward_sigma2, cfg.learn.her) == ("exp", 0.2, True)
         assert cfg.env.robot_frame_goal and cfg.env.robot_frame_scale == 0.5
         assert list(cfg.run_stages) == ["explore", "discover", "learn"]
-    vae = compose_config("env=arm_capsule").goal_space.model
+    vae = compose_config("experiment=arm").goal_space.model
     assert (vae.latent_dim, vae.normalize) == (7, True)
-    assert compose_config("env=arm_capsule", "reward=mse").reward == "mse"
+    assert compose_config("experiment=arm", "reward=mse").reward == "mse"
 
 
-def test_dots_learns_the_mse_reward_with_its_recipe_and_the_paper_settings_on_request(
-    compose_config,
-):
-    recipe = compose_config()  # dots, Go-Explore, VAE, mse: tuning_reward/diffdrive_dots_vae_mse
+def test_make_runs_experiment_sets_its_recipe_and_plain_td3_is_the_default(compose_config):
+    recipe = compose_config("experiment=dots_distill")
     assert recipe.reward == "mse" and recipe.goal_space.model.latent_dim == 2
     learn = recipe.learn
     assert (learn.her, learn.her_ratio, learn.loss_function, learn.env_steps) == (
@@ -111,8 +112,9 @@ def test_dots_learns_the_mse_reward_with_its_recipe_and_the_paper_settings_on_re
     )
     assert recipe.env.robot_frame_scale == 25 and recipe.env.waypoints.spacing == 20
     assert list(recipe.run_stages) == ["explore", "discover", "learn", "distill"]
-    assert compose_config("learn.her_ratio=0.5").learn.her_ratio == 0.5  # the command line wins
-    for overrides in (["~tuning_reward"], ["reward=exp"], ["reward=log"], ["goal_space=vqvae"]):
+    overridden = compose_config("experiment=dots_distill", "learn.her_ratio=0.5")
+    assert overridden.learn.her_ratio == 0.5  # the command line wins
+    for overrides in ([], ["reward=exp"], ["reward=log"], ["goal_space=vqvae"]):
         paper = compose_config(*overrides)  # agrl/conf/learn/td3.yaml's TD3 settings
         assert not paper.learn.her and paper.learn.loss_function == "l2"
         assert paper.env.robot_frame_scale == 100.0

@@ -1,10 +1,13 @@
-"""The named experiments: `paper` and `original` (the paper's text and its authors' code) on
-the mobile robot and the arm, chosen on the command line."""
+"""The named experiments, chosen on the command line and never by a file's name: `paper` and
+`original` (the paper's text and its authors' code) on the mobile robot and the arm, and the
+settings tuned here (`dots_distill`, `maze`, `alley`, `arm`...). What each composes to is
+pinned in test_composed_configs.py."""
 
 import pytest
+import yaml
 
 from agrl.artifacts import read_csv
-from agrl.cli import main
+from agrl.cli import CONF_DIR, CONFIG_ERROR, main
 from agrl.conf.schema import config_errors
 
 
@@ -28,6 +31,41 @@ def test_each_experiment_composes_to_its_settings(compose_config, experiment, ex
     assert (cfg.learn.her, cfg.learn.start, cfg.learn.loss_function) == (False, "fixed", "l2")
     assert cfg.learn.env_steps == (4_800_000 if cfg.env.name == "diffdrive" else 1_600_000)
     assert cfg.env.robot_frame_goal is False and "distill" not in cfg.run_stages
+
+
+EXPERIMENTS = sorted(p.stem for p in (CONF_DIR / "experiment").glob("*.yaml"))
+
+
+@pytest.mark.parametrize("experiment", EXPERIMENTS)
+def test_every_experiment_fits_the_schema(compose_config, experiment):
+    assert config_errors(compose_config(f"experiment={experiment}")) == []
+
+
+def test_no_config_is_chosen_by_a_name_built_from_other_choices():
+    for path in CONF_DIR.rglob("*.yaml"):
+        defaults = yaml.safe_load(path.read_text()).get("defaults", [])
+        assert "${" not in str(defaults), path
+
+
+def test_without_an_experiment_agrl_run_is_the_plain_td3_settings(compose_config):
+    for overrides in ([], ["env=arm_capsule"], ["env=diffdrive_maze"]):
+        cfg = compose_config(*overrides)
+        assert not cfg.learn.her and cfg.learn.loss_function == "l2", overrides
+        assert list(cfg.run_stages) == ["explore", "discover", "learn"]
+    assert compose_config().goal_space.model.latent_dim == 2  # vae.yaml's, not the maze's 1
+    assert compose_config("env=diffdrive_maze").goal_space.model.latent_dim == 2
+
+
+def test_experiments_combine_in_a_list(compose_config):
+    cfg = compose_config("experiment=[maze,paper]")  # the paper's method with the maze's VAE
+    assert (cfg.env.map, cfg.goal_space.model.latent_dim, cfg.learn.goals) == ("maze", 1, "prior")
+    assert config_errors(cfg) == []
+
+
+def test_an_experiment_for_another_goal_space_is_refused(tmp_path, capsys):
+    args = ["run", f"run_dir={tmp_path}", "experiment=arm", "goal_space=vqvae"]
+    assert main(args) == CONFIG_ERROR  # the arm's VAE settings do not fit a VQ-VAE
+    assert "goal_space.model.latent_dim: unknown key" in capsys.readouterr().err
 
 
 def test_the_command_line_wins_over_an_experiment(compose_config):

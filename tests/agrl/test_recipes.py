@@ -1,4 +1,5 @@
-"""The recipes: every one composes, and one runs end to end through the joblib launcher."""
+"""The recipes (every job of every one composes as pinned: test_composed_configs.py), and one
+run end to end through the joblib launcher."""
 
 from pathlib import Path
 
@@ -16,24 +17,13 @@ def test_the_paper_recipes_are_there():
     )
 
 
-@pytest.mark.parametrize("recipe", RECIPES)
-def test_every_configuration_of_every_recipe_composes(recipe):
-    agrl_conf = ["hydra.searchpath=[pkg://agrl.conf]"]  # agrl recipe has them on its path
-    with initialize_config_dir(str(RECIPES_DIR), version_base=None):
-        sweep = compose(recipe, agrl_conf, return_hydra_config=True).hydra.sweeper.params
-        configurations = sweep.get("+configuration", "").split(",")
-        for configuration in filter(None, configurations):
-            cfg = compose(recipe, [*agrl_conf, f"+configuration={configuration}"])
-            assert cfg.recipe == recipe and cfg.label and cfg.threads == 1
-
-
 @pytest.mark.parametrize("recipe", ["rewards", "mobile_continuous_vs_discrete", "waypoints"])
 def test_the_dots_recipes_keep_the_settings_they_were_measured_with(recipe):
     agrl_conf = ["hydra.searchpath=[pkg://agrl.conf]"]
     with initialize_config_dir(str(RECIPES_DIR), version_base=None):
         for reward in ("mse", "log", "exp") if recipe == "rewards" else (None,):
             cfg = compose(recipe, [*agrl_conf, *([f"reward={reward}"] if reward else [])])
-            # not the mse reward's recipe of agrl/conf/tuning_reward/diffdrive_dots_vae_mse.yaml
+            # no experiment: not experiment=dots_distill's settings
             assert cfg.env.robot_frame_scale == 100.0 and cfg.learn.her_ratio == 0.8
             assert list(cfg.run_stages) == ["explore", "discover", "learn"]
             assert cfg.reward == (reward or ("exp" if recipe == "waypoints" else "mse"))

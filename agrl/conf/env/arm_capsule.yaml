@@ -1,7 +1,9 @@
 # The 7-DOF arm in the capsule (agrl.envs.BatchedArmEnv). Every key but `name` is a keyword
 # argument of BatchedArmEnv, with its default; num_threads 0 uses every core.
 defaults:
+  - base_arm  # the schema (agrl/conf/schema.py): types and choices checked
   - override /reward@_global_.reward: exp  # the arm's default reward (reward=mse still wins)
+  - _self_
 name: arm
 max_steps: 200
 capsule_height: 0.32

@@ -1,5 +1,8 @@
 # The differential-drive robot on the `alley_right` map (agrl.envs.DiffDriveEnv). Every key but
 # `name`, `cell` and `uniform_states` is a keyword argument of DiffDriveEnv.
+defaults:
+  - base_diffdrive  # the schema (agrl/conf/schema.py): types and choices checked
+  - _self_
 name: diffdrive
 map: alley_right               # built-in name (dots | maze | alley_right) or an image file
 start: [510.0, 100.0, 0.0]     # start pose (x, y, theta)

@@ -1,5 +1,8 @@
 # The differential-drive robot on the `dots` map (agrl.envs.DiffDriveEnv). Every key but
 # `name`, `cell` and `uniform_states` is a keyword argument of DiffDriveEnv.
+defaults:
+  - base_diffdrive  # the schema (agrl/conf/schema.py): types and choices checked
+  - _self_
 name: diffdrive
 map: dots                      # built-in name (dots | maze | alley_right) or an image file
 start: [500.0, 500.0, 0.0]     # start pose (x, y, theta)
@@ -23,7 +26,7 @@ robot_frame_goal: true         # learning: append the decoded goal in the robot 
                                # observation (a lever measured on `dots`, see the README)
 robot_frame_scale: 100.0       # ... divided by this (600, the map size, leaves near goals
                                # within +-0.04 for 25 units: TD3 then fails to reach them;
-                               # the mse reward's recipe needs 25 to stop on its goals: README)
+                               # experiment=dots_distill needs 25 to stop on its goals)
 train_start: archive           # learning: episodes start from archived states (learn.start)
 waypoints:                     # evaluation: also follow waypoints planned through the exploration
                                # archive (agrl.modules.ArchivePlanner; not in the paper;

@@ -4,7 +4,7 @@
 # drawn from the encoder's posterior of a uniformly drawn archive state (not the prior), and
 # the reward is exp(-d / sigma2) in map units with sigma2 = 100, multiplied by 0.85 every
 # 4000 episodes (the rewards already stored follow).
-#   agrl run experiment=original [env=diffdrive_maze ...]
+#   agrl run experiment=original   on a corridor map with its VAE: 'experiment=[maze,original]'
 defaults:
   - paper
   - override /reward: exp

@@ -4,11 +4,10 @@
 # loss), every episode from the robot's fixed start pose, the paper's observation
 # [x/600, y/600, cos theta, sin theta] + z. Where the text gives no number, the authors'
 # code's (original.yaml): their robot, budget and TD3 settings.
-#   agrl run experiment=paper [env=diffdrive_maze ...]
+#   agrl run experiment=paper      on a corridor map with its VAE: 'experiment=[maze,paper]'
 defaults:
   - override /reward: mse
   - override /goal_space: vae
-  - override /tuning_reward: null
   - _self_
 
 run_stages: [explore, discover, learn]
@@ -17,15 +16,15 @@ env:
   robot_frame_goal: false      # the paper's observation (no goal in the robot frame)
 learn:
   goals: prior                 # "we sample a new skill/goal z' ~ p(z)"
-  start: fixed
-  her: false
+  start: fixed                 # the paper's text: plain TD3 from the start pose, no HER,
+  her: false                   # the L2 critic loss, no guided episodes, a constant reward
   loss_function: l2
   guide_fraction: 0.0
   sigma2_decay: 1.0
   env_steps: 4800000           # the authors' dots budget: 24,000 episodes of 200 steps
   warmup_frames: 12000         # 60 episodes of uniform random actions
   updates_per_step: 0.1        # 20 gradient steps after every 200-step episode
-  batch_size: 256
+  batch_size: 256              # the authors' code's TD3 settings down to critic_hidden
   buffer_size: 1000000
   gamma: 0.99
   exploration_sigma: 0.4       # constant Gaussian exploration noise

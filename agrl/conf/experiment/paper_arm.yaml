@@ -8,14 +8,12 @@ defaults:
   - override /env: arm_capsule
   - override /reward: mse
   - override /goal_space: vae
-  - override /tuning: null
-  - override /tuning_reward: null
   - _self_
 
 run_stages: [explore, discover, learn]
 env:
   robot_frame_goal: false      # the paper's observation (no joint-space error appended)
-goal_space:
+goal_space:                    # the authors' code's VAE for the arm
   model:
     latent_dim: 1
     hidden_sizes: [256, 128, 64]
@@ -27,17 +25,17 @@ goal_space:
     lr: 3.0e-4
     batch_size: 256
 learn:
-  goals: prior
-  start: fixed
-  her: false
+  goals: prior                 # the paper's text: z ~ p(z)
+  start: fixed                 # the paper's text: plain TD3 from the start pose, no HER,
+  her: false                   # the L2 critic loss, no guided episodes, a constant reward
   loss_function: l2
   guide_fraction: 0.0
   sigma2_decay: 1.0
-  env_steps: 1600000           # 8000 episodes of 200 steps
+  env_steps: 1600000           # the authors' budget: 8000 episodes of 200 steps
   warmup_frames: 12800         # one batch of 64 episodes of uniform random actions (the
                                # authors' scripts: 10-60 episodes)
   updates_per_step: 0.1        # 20 gradient steps after every 200-step episode
-  batch_size: 256
+  batch_size: 256              # the authors' code's TD3 settings down to critic_hidden
   buffer_size: 1000000
   gamma: 0.99
   exploration_sigma: 0.2        # constant Gaussian noise (the authors' scripts: 0.2-0.4)

@@ -1,4 +1,7 @@
 # Raw-goal baseline: the identity goal model (the policy sees the goal features themselves).
+defaults:
+  - base_joint  # the schema (agrl/conf/schema.py): types and choices checked
+  - _self_
 kind: joint                        # goal-model kind: vae | vqvae | joint
 model:                             # IdentityGoalModel(goal_dim, **model); goal_dim comes from the env
   low: null                        # lower corner of the uniform goal prior (goal units); null: archive minimum

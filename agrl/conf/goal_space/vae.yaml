@@ -1,6 +1,9 @@
 # Gaussian VAE goal space (paper section IV-B, eq. 5). Defaults: the paper's `dots` run
 # (maze: latent_dim 1, hidden_sizes [256, 128, 64], epochs 5000, lr 3e-4, beta 2,
 #  batch_size 256; arm: the same but epochs 500, beta 0.01, normalize false).
+defaults:
+  - base_vae  # the schema (agrl/conf/schema.py): types and choices checked
+  - _self_
 kind: vae                          # goal-model kind: vae | vqvae | joint
 model:                             # GaussianVAE(goal_dim, **model); goal_dim comes from the env
   latent_dim: 2                    # size of the latent z, the code the policy is conditioned on

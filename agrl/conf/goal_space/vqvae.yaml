@@ -1,5 +1,8 @@
 # VQ-VAE goal space: the paper's discrete ablation (the policy sees a one-hot code).
 # Defaults: the original implementation's `dots` run.
+defaults:
+  - base_vqvae  # the schema (agrl/conf/schema.py): types and choices checked
+  - _self_
 kind: vqvae                        # goal-model kind: vae | vqvae | joint
 model:                             # VQVAE(goal_dim, **model); goal_dim comes from the env
   num_codes: 10                    # codebook size K: the policy sees a K-dim one-hot

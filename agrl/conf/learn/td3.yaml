@@ -1,4 +1,7 @@
 # Goal-conditioned TD3 (paper section IV-C) on TorchRL's TD3Loss, Collector and replay buffer.
+defaults:
+  - base_td3  # the schema (agrl/conf/schema.py): types and choices checked
+  - _self_
 env_steps: 1200000             # training budget, all robots counted (about 13 min on 2 CPU cores)
 num_envs: 64                   # robots stepped in parallel by the collector
 goals: prior                   # training goals: prior: z ~ N(0, I), decoded (the paper's text) |
@@ -14,7 +17,8 @@ batch_size: 1024               # transitions per gradient step
 buffer_size: 1500000           # replay capacity (transitions; >= env_steps for learn.her)
 her: false                     # hindsight relabelling (TorchRL's HERReplayBuffer; not in the paper)
 her_ratio: 0.8                 # share of each sampled batch whose goal is relabelled (1.0: all;
-                               # the paper's mse reward learns best so, with l1: README)
+                               # the paper's mse reward learns best so, with l1:
+                               # experiment=dots_distill)
 her_strategy: future           # future | final | episode | random
 guide_fraction: 0.0            # share of training episodes whose behaviour follows waypoints
                                # planned through the archive to their goal (env.waypoints'

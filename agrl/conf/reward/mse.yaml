@@ -1,4 +1,4 @@
 # @package _global_
 # The paper's reward (eq. 7): -||s - mu_s(z)||^2 in the goal model's normalised space. On `dots`
-# with the VAE its learning recipe is agrl/conf/tuning_reward/diffdrive_dots_vae_mse.yaml.
+# with the VAE its learning recipe is experiment=dots_distill (agrl/conf/experiment/).
 reward: mse
