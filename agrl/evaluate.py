@@ -69,6 +69,13 @@ class TargetReconstruction:
     distance_median: float
 
 
+def evaluation_seeds(cfg: DictConfig) -> list[int]:
+    """The seeds of the evaluation env and of its goal sampler (unused with given codes from
+    the fixed start): streams spawned from ``learn.eval_seed``, whose own stream draws the
+    held-out targets, the same for every run."""
+    return spawn_seeds(cfg.learn.eval_seed, 2)
+
+
 class Evaluator:
     """Evaluates actors on a fixed set of held-out targets.
 
@@ -87,21 +94,32 @@ class Evaluator:
             ``learn.success_threshold``, ``env.waypoints``).
         goal_model: the goal model the policy is conditioned through.
         archive_goals: the exploration archive's goal features (needed for waypoints).
+        targets: targets ``[n, goal_dim]`` (goal-feature units) to evaluate on instead of the
+            held-out ones.
+        waypoints: also evaluate with waypoints when ``env.waypoints`` enables them; ``False``:
+            the paper's protocol only.
 
     Raises:
         ValueError: waypoints enabled without ``archive_goals``.
     """
 
     def __init__(
-        self, cfg: DictConfig, goal_model: GoalModel, archive_goals: torch.Tensor | None = None
+        self,
+        cfg: DictConfig,
+        goal_model: GoalModel,
+        archive_goals: torch.Tensor | None = None,
+        targets: torch.Tensor | None = None,
+        waypoints: bool = True,
     ) -> None:
         learn = cfg.learn
-        # The targets come from eval_seed itself (the same for every run); the env and the goal
-        # sampler, unused with given codes from the fixed start, from streams spawned from it.
-        self.env_seeds = spawn_seeds(learn.eval_seed, 2)
-        self.env = make_goal_env(cfg, goal_model, learn.eval_targets, *self.env_seeds)
-        generator = torch.Generator(device=self.env.device).manual_seed(learn.eval_seed)
-        self.targets = self.base_env.sample_valid_goals(learn.eval_targets, generator)
+        self.env_seeds = evaluation_seeds(cfg)
+        n = learn.eval_targets if targets is None else len(targets)
+        self.env = make_goal_env(cfg, goal_model, n, *self.env_seeds)
+        if targets is None:
+            generator = torch.Generator(device=self.env.device).manual_seed(learn.eval_seed)
+            self.targets = self.base_env.sample_valid_goals(n, generator)
+        else:
+            self.targets = targets.to(self.env.device, torch.float32)
         with torch.no_grad():
             self.codes = goal_model.encode(self.targets.to(goal_model.device)).to(self.env.device)
         self.threshold = float(learn.success_threshold)
@@ -113,7 +131,7 @@ class Evaluator:
         self.max_steps = int(self.base_env.max_steps)
         self.waypoint_env: TransformedEnv | None = None
         self.waypoints: torch.Tensor | None = None
-        options = waypoint_options(cfg)
+        options = waypoint_options(cfg) if waypoints else None
         if options is not None:
             if archive_goals is None:
                 raise ValueError(

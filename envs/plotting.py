@@ -1,14 +1,18 @@
-"""Figures over any agrl env's goal space (the map, or the arm's capsule), written atomically.
+"""Figures and animations over any agrl env's goal space (the map, or the arm's capsule),
+written atomically.
 
 Every agrl env draws its own background (``env.plot_background(ax)``) and projects goal
 features to 2-D (``env.goal_plot_xy(goals)``), so these helpers serve both robots.
 
 Example:
+    >>> import tempfile
     >>> from agrl.envs import DiffDriveEnv
     >>> from agrl.envs.plotting import save_trajectories_png
     >>> env = DiffDriveEnv(num_envs=4)
     >>> rollout = env.rollout(50, break_when_any_done=False)
-    >>> save_trajectories_png("/tmp/trajectories.png", env, rollout["next", "achieved_goal"])
+    >>> out = tempfile.mkdtemp() + "/trajectories.png"
+    >>> save_trajectories_png(out, env, rollout["next", "achieved_goal"]).name
+    'trajectories.png'
 """
 
 from __future__ import annotations
@@ -73,6 +77,71 @@ def save_trajectories_png(
     if title:
         ax.set_title(title)
     return save_figure(fig, path)
+
+
+def save_trajectories_gif(
+    path: str | Path,
+    env: Any,
+    trajectories: torch.Tensor,
+    goals: torch.Tensor | None = None,
+    title: str | None = None,
+    frames: int = 30,
+    fps: int = 10,
+    size: float = 4.0,
+    dpi: int = 60,
+) -> Path:
+    """Animates trajectories of goal features ``[B, T, goal_dim]`` as a GIF (matplotlib's
+    ``PillowWriter``), written atomically: each episode's path grows step by step toward its
+    goal (``goals`` ``[B, goal_dim]``, crosses of the same colour), ``frames`` frames spread
+    over the ``T`` steps.
+
+    Example:
+        >>> import tempfile
+        >>> from agrl.envs import DiffDriveEnv
+        >>> from agrl.envs.plotting import save_trajectories_gif
+        >>> env = DiffDriveEnv(num_envs=4)
+        >>> rollout = env.rollout(20, break_when_any_done=False)
+        >>> out = tempfile.mkdtemp() + "/episodes.gif"
+        >>> save_trajectories_gif(out, env, rollout["achieved_goal"], frames=4).name
+        'episodes.gif'
+    """
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    paths = env.goal_plot_xy(trajectories.detach().cpu()).numpy()
+    steps = paths.shape[1]
+    shown = torch.linspace(1, steps, min(frames, steps)).round().long().unique().tolist()
+    fig, ax = plt.subplots(figsize=(size, size))
+    env.plot_background(ax)
+    ax.set_axis_off()  # every frame is drawn twice: ticks would cost most of the time
+    colours = plt.cm.tab20(torch.linspace(0, 1, max(len(paths), 1)).numpy())
+    if goals is not None:
+        targets = env.goal_plot_xy(goals.detach().cpu()).numpy()
+        ax.scatter(targets[:, 0], targets[:, 1], c=colours[: len(targets)], marker="x", s=30)
+    lines = [ax.plot([], [], color=c, lw=1.0)[0] for c in colours[: len(paths)]]
+    heads = [ax.plot([], [], "o", color=c, ms=3)[0] for c in colours[: len(paths)]]
+    if title:
+        ax.set_title(title, fontsize="small")
+
+    def draw(step: int) -> list:
+        for line, head, xy in zip(lines, heads, paths):
+            line.set_data(xy[:step, 0], xy[:step, 1])
+            head.set_data(xy[step - 1 : step, 0], xy[step - 1 : step, 1])
+        return [*lines, *heads]
+
+    animation = FuncAnimation(fig, draw, frames=shown, blit=False)
+    # Pillow picks the format from the name: the temp file ends with .gif too.
+    handle, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".gif")
+    os.close(handle)
+    try:
+        animation.save(tmp, writer=PillowWriter(fps=fps), dpi=dpi)
+        os.replace(tmp, path)
+    finally:
+        plt.close(fig)
+        if os.path.exists(tmp):
+            os.remove(tmp)
+    return path
 
 
 def save_points_png(
