@@ -2,17 +2,21 @@
 
 Stages: ``explore``, ``discover``, ``learn``, ``distill`` (after ``learn``: the waypoint agent
 taught to a policy given only the target), ``run`` (the stages of ``run_stages`` in order: the
-first three, and ``distill`` on ``dots`` with the mse reward). Each takes Hydra
+first three, and ``distill`` with ``experiment=dots_distill``). Each takes Hydra
 overrides of ``agrl/conf`` (``env=arm_capsule``, ``explore.env_steps=200000``, ``seed=3``,
 ``run_dir=PATH``, ``-m`` for a multirun sweep); ``agrl <stage> --help`` lists the config.
 ``agrl recipe NAME [overrides]`` runs one of the paper's experiments (``recipes/NAME.yaml``:
 its configurations x seeds as a Hydra multirun).
 ``agrl report RUNS_DIR... [--out DIR] [--group-by KEY ...]`` compares finished runs.
+``agrl evaluate run_dir=DIR [targets=FILE.csv] [policy=auto|actor|student]`` evaluates a
+run's trained policy on the targets of a CSV file (default: its held-out targets).
 """
 
 from __future__ import annotations
 
 import importlib.resources
+import logging
+import os
 import re
 import sys
 from pathlib import Path
@@ -20,20 +24,40 @@ from pathlib import Path
 import hydra
 import torch
 from hydra.core.hydra_config import HydraConfig
+from hydra.errors import HydraException
 from omegaconf import DictConfig
+from omegaconf.errors import OmegaConfBaseException
 
 from agrl.artifacts import write_config
-from agrl.conf.schema import config_errors
+from agrl.conf.schema import config_errors, error_line
 from agrl.pipeline import STAGES as PIPELINE_STAGES
 from agrl.pipeline import Pipeline, run_stages, summary_table
+from agrl.policy import main_evaluate
 from agrl.report import main_report
 
-STAGES = (*PIPELINE_STAGES, "run", "recipe", "report")
+STAGES = (*PIPELINE_STAGES, "run", "recipe", "report", "evaluate")
 RECIPES_DIR = Path(importlib.resources.files("agrl.recipes"))
 CONF_DIR = Path(importlib.resources.files("agrl.conf"))
 PLAIN_CHOICE = re.compile(r"[\w.-]+")  # not a sweep (a,b), a range(...) or an interpolation
 USAGE = f"usage: agrl {{{'|'.join(STAGES)}}} [hydra overrides]   (agrl STAGE --help: the config)"
 CONFIG_ERROR = 2  # exit status of a bad command line or config, as argparse uses
+
+log = logging.getLogger(__name__)
+
+
+def _configure_logging() -> None:
+    """Shows agrl's messages (``logging.getLogger(__name__)`` in each module) on stdout as plain
+    lines, and writes them to the job's log file when Hydra opened one (``cli.log`` in the run
+    directory, with its timestamps); idempotent, for a process that runs several commands."""
+    console = logging.StreamHandler(sys.stdout)
+    console.setFormatter(logging.Formatter("%(message)s"))
+    # Hydra's job logging has already configured the root logger: its file handler is reused
+    # and its console left out, which would print each line a second time with a prefix.
+    files = [h for h in logging.getLogger().handlers if isinstance(h, logging.FileHandler)]
+    agrl_log = logging.getLogger("agrl")
+    agrl_log.handlers = [console, *files]
+    agrl_log.setLevel(logging.INFO)
+    agrl_log.propagate = False
 
 
 def _check_config(cfg: DictConfig) -> None:
@@ -66,8 +90,8 @@ def _run(stage: str, cfg: DictConfig) -> None:
     write_config(run_dir, cfg)
     names = run_stages(cfg) if stage == "run" else [stage]
     outcomes = Pipeline(cfg, run_dir).run(names)
-    print(f"run directory: {run_dir}")
-    print(summary_table(outcomes))
+    log.info("run directory: %s", run_dir)
+    log.info("%s", summary_table(outcomes))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -78,7 +102,11 @@ def main(argv: list[str] | None = None) -> int:
         return 0 if argv else CONFIG_ERROR
     stage, overrides = argv[0], argv[1:]
     if stage == "report":  # compares finished runs: plain arguments, no Hydra config
+        _configure_logging()
         return main_report(overrides)
+    if stage == "evaluate":  # a finished run's policy on given targets: plain key=value
+        _configure_logging()
+        return main_evaluate(overrides)
     if stage not in STAGES:
         print(
             f"agrl: unknown stage {stage!r}: expected one of {', '.join(STAGES)}", file=sys.stderr
@@ -105,6 +133,7 @@ def main(argv: list[str] | None = None) -> int:
     def task(cfg: DictConfig) -> None:
         nonlocal started
         started = True
+        _configure_logging()
         try:
             _run(stage, cfg)
         except ValueError as error:  # bad input in a file or setting: say what, not where
@@ -113,8 +142,14 @@ def main(argv: list[str] | None = None) -> int:
 
     saved_argv = sys.argv
     sys.argv = [f"agrl {stage}", *overrides]
+    os.environ.setdefault("HYDRA_FULL_ERROR", "1")  # Hydra raises what it cannot compose
     try:
         hydra.main(config_path="conf", config_name="config", version_base=None)(task)()
+    except (HydraException, OmegaConfBaseException) as error:
+        if started:
+            raise
+        print(f"agrl {stage}: error: bad config: {error_line(error)}", file=sys.stderr)
+        return CONFIG_ERROR
     except SystemExit as exit_:
         code = exit_.code if isinstance(exit_.code, int) else 1
         # Hydra exits with 1 when the overrides do not compose: that is the user's input.
@@ -122,7 +157,3 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         sys.argv = saved_argv
     return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

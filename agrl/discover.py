@@ -16,7 +16,6 @@ import matplotlib.pyplot as plt
 import torch
 from omegaconf import DictConfig
 from torchrl.record.loggers import Logger
-from tqdm import tqdm
 
 from agrl.artifacts import write_csv, write_json
 from agrl.envs.plotting import save_figure
@@ -33,6 +32,7 @@ from agrl.modules import (
     goal_model_metrics,
     save_goal_model,
 )
+from agrl.progress import progress_bar
 from agrl.seeding import seed_torch, stream_generator
 
 GOAL_MODEL_FILE = "goal_model.pt"
@@ -110,7 +110,7 @@ def run_discover(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -
     model = model.to(cfg.device)
     train = space.get("train", {})
     history: list[EpochMetrics] = []
-    bar = tqdm(
+    bar = progress_bar(
         total=train.get("epochs", 0),
         desc=f"discover ({space['kind']})",
         unit="epoch",

@@ -14,7 +14,6 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 from omegaconf import DictConfig
 from torchrl.record.loggers import Logger
-from tqdm import tqdm
 
 from agrl.artifacts import write_csv
 from agrl.envs.plotting import save_figure
@@ -28,6 +27,7 @@ from agrl.modules import (
     make_selector,
     measure_coverage,
 )
+from agrl.progress import progress_bar
 from agrl.seeding import seed_torch, stream_generator, stream_seed
 
 ARCHIVE_DIR = "archive"
@@ -60,7 +60,7 @@ def _go_explore(
         seed=stream_seed(cfg.seed, "explore", "collector"),
     )
     rows = [(0, len(archive), measure_coverage(env, archive.goals).coverage)]
-    with tqdm(
+    with progress_bar(
         total=collector.total_frames, desc="explore", unit="step", unit_scale=True, mininterval=1.0
     ) as bar:
         for _ in collector:

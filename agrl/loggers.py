@@ -16,6 +16,7 @@ logger adds the live streams: ``train/...`` and ``charts/SPS`` after every colle
 from __future__ import annotations
 
 import hashlib
+import importlib.util
 import os
 from collections.abc import Iterable, Mapping
 from pathlib import Path
@@ -40,7 +41,7 @@ def make_logger(cfg: DictConfig, run_dir: Path) -> Logger | None:
     """The TorchRL logger of ``cfg.logger`` for ``run_dir`` (``None`` for ``none``).
 
     Raises:
-        ValueError: an unknown ``logger.backend``.
+        ValueError: an unknown ``logger.backend``, or ``wandb`` when it is not installed.
     """
     options = cfg.logger
     if options.backend not in BACKENDS:
@@ -50,6 +51,8 @@ def make_logger(cfg: DictConfig, run_dir: Path) -> Logger | None:
     name = f"{cfg.label}-seed{cfg.seed}"
     if options.backend == "csv":
         return CSVLogger(exp_name=LOG_DIR, log_dir=str(run_dir))
+    if importlib.util.find_spec("wandb") is None:
+        raise ValueError("logger=wandb needs the wandb package: pip install 'agrl[wandb]'")
     offline = (not _wandb_has_key()) if options.offline is None else bool(options.offline)
     run_id = hashlib.sha1(str(Path(run_dir).resolve()).encode()).hexdigest()[:16]
     return WandbLogger(

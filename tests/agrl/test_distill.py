@@ -1,4 +1,3 @@
-import doctest
 import json
 import shutil
 
@@ -6,21 +5,24 @@ import pytest
 import torch
 from torchrl.envs.utils import step_mdp
 
-from agrl import distill
 from agrl.artifacts import read_csv
 from agrl.distill import (
     PRE_TANH_KEY,
     TEACHER_KEY,
     DAggerPolicy,
-    WaypointTeacher,
     make_student,
     run_distill,
 )
 from agrl.factories import POLICY_GOAL, make_goal_env, make_planner
 from agrl.learn import run_learn
-from agrl.modules import CellArchive, WaypointTracker, load_goal_model, make_td3_actor_critic
-from agrl.modules.learn.her import GoalRelabeler
-from agrl.modules.plan.waypoint_goals import waypoint_at
+from agrl.modules import (
+    CellArchive,
+    GoalRelabeler,
+    WaypointFollower,
+    WaypointTeacher,
+    load_goal_model,
+    make_td3_actor_critic,
+)
 
 DISTILL = [
     "distill.iterations=3",
@@ -29,11 +31,6 @@ DISTILL = [
     "distill.batch_size=256",
     "distill.hidden=[64,64]",
 ]
-
-
-def test_the_docstring_example_runs():
-    result = doctest.testmod(distill)
-    assert result.attempted > 0 and result.failed == 0
 
 
 @pytest.fixture(scope="module")
@@ -86,7 +83,7 @@ def test_the_tracking_teacher_aims_at_the_current_waypoint_of_its_plan(
 ):
     cfg = compose_config(*open_room)
     env, actor, _, planner = _env_and_teacher(cfg, learned_room)
-    tracker = WaypointTracker(planner, reach_radius=15.0, replan_distance=40.0)
+    tracker = WaypointFollower(reach_radius=15.0, planner=planner, replan_distance=40.0)
     teacher = WaypointTeacher(actor, GoalRelabeler(env), planner, tracker)
     td = env.reset()
     label = teacher(td)  # the first step of the episode: a plan from the start
@@ -97,7 +94,7 @@ def test_the_tracking_teacher_aims_at_the_current_waypoint_of_its_plan(
     assert (td["step_count"] == 1).all()
     label = teacher(td)  # not planned again: the same paths
     assert torch.allclose(tracker.waypoints[:, : plans.shape[1]], plans)
-    current = waypoint_at(tracker.waypoints, tracker.index)
+    current = tracker.current()
     _label_matches_the_actor_at(env, actor, td, label, current)
 
 

@@ -56,3 +56,18 @@ def test_wandb_runs_offline_without_a_key(tmp_path, tiny, monkeypatch):
 def test_an_unknown_logger_is_a_clear_error(tmp_path, backend, capsys):
     assert main(["run", f"run_dir={tmp_path}", f"logger.backend={backend}"]) == CONFIG_ERROR
     assert "logger.backend='tensorboard'" in capsys.readouterr().err
+
+
+def test_wandb_not_installed_is_one_line(tmp_path, compose_config, monkeypatch):
+    import importlib.util
+
+    from agrl.loggers import make_logger
+
+    find_spec = importlib.util.find_spec
+    monkeypatch.setattr(
+        importlib.util,
+        "find_spec",
+        lambda name, *a: None if name == "wandb" else find_spec(name, *a),
+    )
+    with pytest.raises(ValueError, match=r"logger=wandb needs the wandb package: pip install"):
+        make_logger(compose_config("logger=wandb"), tmp_path)

@@ -17,3 +17,12 @@ def test_gymnasium_make_reset_step_render():
     assert env.render().shape == (600, 600, 3)
     _, info = env.reset(options={"state": [300.0, 300.0, 0.0]})
     assert np.allclose(info["state"], [300.0, 300.0, 0.0])
+
+
+def test_gymnasium_env_in_dv_mode_turns_on_the_spot():
+    env = gym.make("agrl/DiffDrive-v0", map="dots", action="dv", max_steps=5)
+    env.reset(seed=0)
+    assert env.action_space.shape == (2,)
+    _, _, _, _, info = env.step(np.array([1.0, 0.0]))  # full turn, no speed
+    assert np.allclose(info["state"][:2], [500.0, 500.0])
+    assert np.isclose(info["state"][2], -np.pi / 4, atol=1e-5)

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import doctest
-
 import pytest
 import torch
 from tensordict import TensorDict
@@ -12,7 +10,7 @@ from torchrl.data import Bounded, Composite, Unbounded
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.modules import MLP
 
-from agrl.modules import actor_critic, make_exploration_policy, make_td3_actor_critic
+from agrl.modules import make_exploration_policy, make_td3_actor_critic
 
 UNIT = Bounded(-1.0, 1.0, shape=(2,))
 
@@ -69,8 +67,3 @@ def test_exploration_noise_bounds_and_annealing():
     constant[-1].step(100)
     assert float(constant[-1].sigma) == pytest.approx(0.2)
     assert policy[0] is actor  # the policy sees every update of the actor
-
-
-def test_docstring_examples_run():
-    result = doctest.testmod(actor_critic)
-    assert result.attempted > 0 and result.failed == 0

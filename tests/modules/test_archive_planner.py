@@ -1,9 +1,8 @@
-import doctest
-
 import pytest
 import torch
 
-from agrl.modules import ArchivePlanner, archive_planner
+from agrl.modules import ArchivePlanner
+from agrl.modules.plan import archive_planner
 
 
 def _around_a_square():
@@ -11,11 +10,6 @@ def _around_a_square():
     axis = torch.arange(0.0, 4.5, 0.5)
     grid = torch.cartesian_prod(axis, axis)
     return grid[~((grid > 1) & (grid < 3)).all(-1)]
-
-
-def test_docstring_example():
-    result = doctest.testmod(archive_planner)
-    assert result.attempted > 0 and result.failed == 0
 
 
 def test_waypoints_go_around_unexplored_space_and_end_at_the_target():

@@ -18,10 +18,10 @@ from agrl.modules import (
     VQVAELoss,
     build_goal_model,
     fit_goal_model,
-    goal_model_io,
     load_goal_model,
     save_goal_model,
 )
+from agrl.modules.goals import io as goal_model_io
 
 CONF = Path(__file__).resolve().parents[2] / "agrl" / "conf" / "goal_space"
 GOALS = torch.rand(200, 2, generator=torch.Generator().manual_seed(0)) * 600

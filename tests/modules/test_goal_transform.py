@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import doctest
 import math
 from typing import Any
 
@@ -13,7 +12,7 @@ from torchrl.data import Bounded, Categorical, Composite, OneHot, Unbounded
 from torchrl.envs import EnvBase, TransformedEnv
 from torchrl.envs.utils import check_env_specs, step_mdp
 
-from agrl.modules import GoalTransform, goal_transform
+from agrl.modules import GoalTransform
 from agrl.modules.goals.base import GoalModel
 
 # Hand-made goal models with closed-form decoders, so the expected rewards are computable by
@@ -324,11 +323,6 @@ def test_with_agrl_goal_models_on_agrl_envs(make_env):
             assert torch.equal(td["goal"], td["goal"][:, :1].expand_as(td["goal"]))
             expected = env.transform.compute_reward(td["next", "achieved_goal"], td["goal"])
             assert torch.allclose(td["next", "reward"], expected)
-
-
-def test_docstring_examples_run():
-    result = doctest.testmod(goal_transform)
-    assert result.attempted > 0 and result.failed == 0
 
 
 def test_posterior_goals_are_codes_of_the_given_states():

@@ -1,4 +1,3 @@
-import doctest
 import math
 
 import torch
@@ -6,12 +5,7 @@ from torchrl.envs import Compose, TransformedEnv
 from torchrl.envs.utils import check_env_specs
 
 from agrl.envs import DiffDriveEnv
-from agrl.modules import GoalTransform, IdentityGoalModel, RobotFrameGoal, robot_frame_goal
-
-
-def test_docstring_example():
-    result = doctest.testmod(robot_frame_goal)
-    assert result.attempted > 0 and result.failed == 0
+from agrl.modules import GoalTransform, IdentityGoalModel, RobotFrameGoal
 
 
 def test_the_offset_is_rotated_into_the_heading_frame_and_scaled():

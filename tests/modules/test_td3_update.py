@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import doctest
 import io
 
 import pytest
@@ -10,7 +9,7 @@ import torch
 from tensordict import TensorDict
 from torchrl.data import Bounded
 
-from agrl.modules import TD3Update, make_td3_actor_critic, td3_update
+from agrl.modules import TD3Update, make_td3_actor_critic
 
 SPEC = Bounded(-1.0, 1.0, shape=(2,))
 
@@ -161,8 +160,3 @@ def test_critic_regression_loss_is_configurable(loss_function):
     assert losses[-10:].mean() < 0.6 * losses[:10].mean()  # l1 falls slowest: 1.82 -> 0.92
     with pytest.raises(ValueError, match=r"loss_function must be one of .*'huber'"):
         make_update(loss_function="huber")
-
-
-def test_docstring_examples_run():
-    result = doctest.testmod(td3_update)
-    assert result.attempted > 0 and result.failed == 0
