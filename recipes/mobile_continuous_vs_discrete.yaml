@@ -9,6 +9,8 @@ defaults:
 
 recipe: mobile_continuous_vs_discrete
 threads: 1
+env:
+  action: wheels  # as the reports in reports/ were measured: raw wheel commands
 
 hydra:
   mode: MULTIRUN

@@ -12,6 +12,8 @@ defaults:
 recipe: rewards
 label: AGRL ${reward}
 threads: 1
+env:
+  action: wheels  # as the reports in reports/ were measured: raw wheel commands
 
 hydra:
   mode: MULTIRUN

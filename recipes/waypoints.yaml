@@ -14,6 +14,8 @@ defaults:
 recipe: waypoints
 label: AGRL exp HER
 threads: 1
+env:
+  action: wheels  # as the reports in reports/ were measured: raw wheel commands
 learn:
   her: true
   env_steps: 400000

@@ -91,7 +91,7 @@ def test_the_whole_pipeline_on_the_arm(tmp_path):
 def test_the_arm_experiments_set_its_learning_settings_unless_overridden(compose_config):
     for experiment, goal_space in (("arm", "vae"), ("arm_vqvae", "vqvae"), ("arm_joint", "joint")):
         cfg = compose_config(f"experiment={experiment}")
-        assert (cfg.env.name, cfg.goal_space.kind) == ("arm_capsule", goal_space)
+        assert (cfg.env.name, cfg.goal_space.kind) == ("arm", goal_space)
         assert (cfg.reward, cfg.reward_sigma2, cfg.learn.her) == ("exp", 0.2, True)
         assert cfg.env.robot_frame_goal and cfg.env.robot_frame_scale == 0.5
         assert list(cfg.run_stages) == ["explore", "discover", "learn"]

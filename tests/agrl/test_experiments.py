@@ -76,8 +76,18 @@ def test_the_command_line_wins_over_an_experiment(compose_config):
 def test_the_original_experiment_runs_end_to_end(tmp_path, tiny):
     run_dir = tmp_path / "original"
     budget = ["learn.sigma2_decay_episodes=16", "learn.buffer_size=2000", "learn.warmup_frames=640"]
+    tiny = [o for o in tiny if not o.startswith("experiment=")]
     assert main(["run", "experiment=original", f"run_dir={run_dir}", *tiny, *budget]) == 0
     rows = read_csv(run_dir / "metrics.csv")
     # 16 robots a batch: sigma2 100 for the first batch's episodes, then x 0.85 per batch.
     assert [round(float(r["train/reward_sigma2"]), 2) for r in rows] == [100.0, 85.0]
     assert float(rows[-1]["train/goal_valid"]) > 0.5  # posterior goals near explored states
+
+
+def test_the_mobile_maps_default_to_the_papers_dv_robot(compose_config):
+    for env in ("diffdrive_dots", "diffdrive_maze", "diffdrive_alley"):
+        assert compose_config(f"env={env}").env.action == "dv"
+    # the recipes tuned and measured with raw wheel commands keep them
+    for experiment in ("dots_distill", "maze", "alley"):
+        assert compose_config(f"experiment={experiment}").env.action == "wheels"
+    assert compose_config("experiment=[maze,paper]").env.action == "dv"

@@ -103,6 +103,13 @@ def test_guiding_needs_the_envs_waypoint_settings(room_run, open_room, compose_c
 
     run_dir = tmp_path / "run"
     shutil.copytree(room_run, run_dir)
-    cfg = compose_config(*open_room, "learn.guide_fraction=0.5", "~env.waypoints")
+    from omegaconf import OmegaConf
+
+    # The diffdrive schema always has env.waypoints: an env config without them, as a plain
+    # config (an env of the user's own) can be.
+    cfg = OmegaConf.create(
+        OmegaConf.to_container(compose_config(*open_room, "learn.guide_fraction=0.5"))
+    )
+    del cfg.env["waypoints"]
     with pytest.raises(ValueError, match="has no env.waypoints"):
         run_learn(cfg, run_dir)

@@ -11,9 +11,9 @@ substeps: 5                    # kinematic moves per step, each undone on collis
 robot_radius: 10.0
 wheel_separation: 20.0
 max_wheel_speed: 1.0           # wheel travel per move at a command of 1
-action: wheels                 # wheels: the action is the (left, right) wheel commands (a step
-                               # turns <= 0.25 rad) | dv: (turn, speed) through the original
-                               # experiments' controller (<= 0.79 rad on the spot)
+action: dv                     # dv (the paper's robot: the authors' DV controller):
+                               # (turn, speed), a step turns <= 0.79 rad on the spot |
+                               # wheels: the (left, right) wheel commands (<= 0.25 rad)
 lasers: 0                      # range sensors appended to the observation (0: the paper's)
 laser_fov: 180.0               # degrees, centred on the heading
 laser_range: 100.0             # units

@@ -22,6 +22,7 @@ learn:
   loss_function: l1            # ... with an L1 critic loss: the mse reward's TD errors are
                                # heavy-tailed (far goals), and L2 lets them drown the near ones
 env:
+  action: wheels               # not the paper's robot: tuned and measured with raw wheel commands
   robot_frame_scale: 25.0      # not the paper's: 10 units of robot-frame goal are 0.4 of input,
                                # so the policy stops on its goal instead of circling it
   waypoints:                   # not the paper's: the distillation teacher's planner, chosen on

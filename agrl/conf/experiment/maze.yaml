@@ -18,3 +18,5 @@ goal_space:                    # all the authors' code's settings for the corrid
     epochs: 5000
     lr: 3.0e-4
     batch_size: 256
+env:
+  action: wheels               # not the paper's robot: tuned and measured with raw wheel commands
