@@ -55,7 +55,7 @@ from agrl.envs.plotting import save_figure, save_trajectories_png
 from agrl.evaluate import EvalResult, Evaluator
 from agrl.explore import ARCHIVE_DIR
 from agrl.factories import POLICY_GOAL, make_planner, make_stage_goal_env, waypoint_options
-from agrl.learn import ACTOR_FILE, start_states
+from agrl.learn import ACTOR_FILE, make_actor_critic, start_states
 from agrl.loggers import log_figures, log_metrics
 from agrl.modules import (
     CellArchive,
@@ -63,7 +63,6 @@ from agrl.modules import (
     WaypointFollower,
     WaypointTeacher,
     load_goal_model,
-    make_td3_actor_critic,
 )
 from agrl.modules.learn.actor_critic import single_action_spec
 from agrl.progress import progress_bar
@@ -184,15 +183,7 @@ def _teacher(
             f"{path} is missing: agrl distill needs the learned policy (run agrl learn in this "
             "run_dir; a learn stage cached before actor.pt existed needs cache=false)"
         )
-    actor, _ = make_td3_actor_critic(
-        env.observation_spec["observation"].shape[-1],
-        env.observation_spec[POLICY_GOAL].shape[-1],
-        env.action_spec,
-        actor_hidden=tuple(cfg.learn.actor_hidden),
-        critic_hidden=tuple(cfg.learn.critic_hidden),
-        goal_key=POLICY_GOAL,
-        device=cfg.device,
-    )
+    actor, _ = make_actor_critic(cfg, env)
     try:
         actor.load_state_dict(torch.load(path, map_location=cfg.device, weights_only=True))
     except RuntimeError as error:

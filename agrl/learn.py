@@ -387,20 +387,26 @@ def make_train_env(cfg: DictConfig, goal_model: GoalModel, archive: CellArchive 
     return env
 
 
+def make_actor_critic(cfg: DictConfig, env: Any) -> tuple[TensorDictModule, TensorDictModule]:
+    """The actor and twin critics of ``learn.actor_hidden``/``critic_hidden`` for ``env``'s
+    observation, policy goal and action (the networks ``actor.pt`` holds the actor of)."""
+    return make_td3_actor_critic(
+        env.observation_spec["observation"].shape[-1],
+        env.observation_spec[POLICY_GOAL].shape[-1],
+        env.action_spec,
+        actor_hidden=tuple(cfg.learn.actor_hidden),
+        critic_hidden=tuple(cfg.learn.critic_hidden),
+        goal_key=POLICY_GOAL,
+        device=cfg.device,
+    )
+
+
 def make_agent(cfg: DictConfig, env: Any, goal_model: GoalModel) -> Agent:
     """The actor-critic of ``learn.actor_hidden``/``critic_hidden``, its exploration noise
     (``learn.exploration_sigma`` annealed to ``exploration_sigma_end`` over the run) and
     TorchRL's TD3 loss with its optimisers."""
     learn = cfg.learn
-    actor, critic = make_td3_actor_critic(
-        env.observation_spec["observation"].shape[-1],
-        goal_model.code_dim,
-        env.action_spec,
-        actor_hidden=tuple(learn.actor_hidden),
-        critic_hidden=tuple(learn.critic_hidden),
-        goal_key=POLICY_GOAL,
-        device=cfg.device,
-    )
+    actor, critic = make_actor_critic(cfg, env)
     policy = make_exploration_policy(
         actor,
         env.action_spec,

@@ -52,13 +52,12 @@ from agrl.distill import STUDENT_FILE, make_student
 from agrl.envs.plotting import save_trajectories_gif, save_trajectories_png
 from agrl.evaluate import EvalResult, Evaluator, evaluation_seeds
 from agrl.factories import POLICY_GOAL, make_goal_env
-from agrl.learn import ACTOR_FILE
+from agrl.learn import ACTOR_FILE, make_actor_critic
 from agrl.modules import (
     GoalModel,
     GoalTransform,
     RobotFrameGoal,
     load_goal_model,
-    make_td3_actor_critic,
 )
 
 log = logging.getLogger(__name__)
@@ -230,15 +229,7 @@ def load_policy(run_dir: str | Path, which: str = "auto", device: str | None = N
             observation_dim, goal_dim, env.action_spec, hidden=tuple(cfg.distill.hidden)
         )
     else:
-        module, _ = make_td3_actor_critic(
-            observation_dim,
-            goal_dim,
-            env.action_spec,
-            actor_hidden=tuple(cfg.learn.actor_hidden),
-            critic_hidden=tuple(cfg.learn.critic_hidden),
-            goal_key=POLICY_GOAL,
-            device=cfg.device,
-        )
+        module, _ = make_actor_critic(cfg, env)
     _load_state(run_dir / policy_file, module, cfg.device)
     module.requires_grad_(False)
     goal_inputs = Compose(*(t.clone() for t in env.transform if not isinstance(t, GoalTransform)))
