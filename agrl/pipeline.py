@@ -22,7 +22,10 @@ Then, for each stage of ``agrl run`` (or of a single ``agrl <stage>``):
 - otherwise, with ``cache=true``, an entry ``cache_dir/<name>/<key>/`` left by any earlier
   run: its outputs are copied in and checked against the entry's hashes (``agrl run
   reward=log`` after a first run explores and discovers nothing);
-- otherwise the stage runs, and its outputs are copied into the cache.
+- otherwise the stage runs, and its outputs and record are published into the cache whole:
+  built in a temporary folder beside the entry and renamed into place, so that jobs sharing
+  a ``cache_dir`` (many at once, on NFS, some killed midway) only ever read complete
+  entries, and two jobs publishing one key leave one job's entry.
 
 A run directory is bound to the env it was explored on (the robot and its map): a stage
 with another env is refused before it starts.
@@ -44,13 +47,14 @@ from omegaconf import DictConfig
 from torchrl.record.loggers import Logger
 
 from agrl import discover, distill, explore, learn
-from agrl.artifacts import copy_atomic, file_hashes, write_json
+from agrl.artifacts import file_hashes, write_json
 from agrl.envs.maps import BUILTIN_MAPS
 from agrl.factories import plain
 from agrl.fingerprint import code_fingerprint, library_versions
 from agrl.loggers import close_logger, make_logger
 from agrl.modules._checksum import sha256_file
 from agrl.run_dirs import STAGE_DIR
+from agrl.stage_cache import first_mismatch, outputs_hashes, publish_entry, read_entry
 
 # Entries of the env config that only the learning stage reads.
 LEARN_ONLY_ENV_KEYS = (
@@ -180,26 +184,6 @@ def _hash(payload: Any) -> str:
     return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()
 
 
-def _outputs_hashes(root: Path, outputs: Sequence[str]) -> dict[str, str]:
-    hashes: dict[str, str] = {}
-    for output in outputs:
-        if (root / output).exists():
-            hashes.update(file_hashes(root / output, root))
-    return hashes
-
-
-def _mismatch(root: Path, expected: dict[str, str]) -> str | None:
-    """The first file of ``expected`` (relative to ``root``) that is missing or whose hash
-    differs, said in a few words; ``None`` when all match."""
-    for name, digest in sorted(expected.items()):
-        path = root / name
-        if not path.is_file():
-            return f"{path} is missing"
-        if sha256_file(path) != digest:
-            return f"{path} has changed since the stage wrote it"
-    return None
-
-
 def env_identity(env_cfg: DictConfig) -> dict[str, Any]:
     """What binds a run directory to its env: the robot and its map (an image file by the
     hash of its content)."""
@@ -292,7 +276,8 @@ class Pipeline:
                 }
                 if written and written != hashes:
                     stale = (
-                        _mismatch(self.run_dir, written) or f"{path} holds files it did not write"
+                        first_mismatch(self.run_dir, written)
+                        or f"{path} holds files it did not write"
                     )
                     raise ValueError(
                         f"stage {name!r} reads what stage {source!r} wrote, but {stale}: run "
@@ -339,7 +324,7 @@ class Pipeline:
         key = self.key(stage.name)
         record = self.record(stage.name)
         if record is not None and record["key"] == key and record["finished"]:
-            stale = _mismatch(self.run_dir, record.get("outputs", {}))
+            stale = first_mismatch(self.run_dir, record.get("outputs", {}))
             if stale is None:
                 return StageOutcome(
                     stage.name, "done", time.perf_counter() - start, record["result"]
@@ -379,7 +364,7 @@ class Pipeline:
             "result": result,
             "seconds": seconds,
             "env": env_identity(self.cfg.env),
-            "outputs": _outputs_hashes(self.run_dir, stage.outputs) if finished else {},
+            "outputs": outputs_hashes(self.run_dir, stage.outputs) if finished else {},
         }
         write_json(self.record_path(stage.name), record)
 
@@ -387,41 +372,17 @@ class Pipeline:
         return None if self.cache_dir is None else self.cache_dir / stage.name / key
 
     def _from_cache(self, stage: Stage, key: str) -> dict[str, Any] | None:
-        """The cached entry's record, its outputs copied in and verified (``None``: no entry,
-        or one whose files do not match its record: the stage then runs)."""
+        """The cached entry's record, its outputs copied in and verified (``None``: no usable
+        entry, the stage then runs; see :func:`agrl.stage_cache.read_entry`)."""
         entry = self._cache_entry(stage, key)
-        if entry is None or not (entry / "record.json").is_file():
-            return None
-        try:
-            record = json.loads((entry / "record.json").read_text())
-        except (json.JSONDecodeError, UnicodeDecodeError):
-            record = None
-        if not isinstance(record, dict) or not isinstance(record.get("outputs"), dict):
-            warnings.warn(
-                f"ignoring the cache entry {entry}: its record is unreadable", stacklevel=2
-            )
-            return None
-        stale = _mismatch(entry, record["outputs"])
-        if stale is not None:
-            warnings.warn(f"ignoring the cache entry {entry}: {stale}", stacklevel=2)
-            return None
-        for output in stage.outputs:
-            if (entry / output).exists():
-                copy_atomic(entry / output, self.run_dir / output)
-        stale = _mismatch(self.run_dir, record["outputs"])
-        if stale is not None:
-            raise ValueError(f"copying the cache entry {entry} failed: {stale}")
-        return record
+        return None if entry is None else read_entry(entry, stage.outputs, self.run_dir)
 
     def _to_cache(self, stage: Stage, key: str) -> None:
+        """Publishes the stage's outputs and record as the cache entry of ``key``, whole
+        (:func:`agrl.stage_cache.publish_entry`)."""
         entry = self._cache_entry(stage, key)
-        if entry is None:
-            return
-        # Outputs first, the record last: an entry without its record is never read.
-        for output in stage.outputs:
-            if (self.run_dir / output).exists():
-                copy_atomic(self.run_dir / output, entry / output)
-        copy_atomic(self.record_path(stage.name), entry / "record.json")
+        if entry is not None:
+            publish_entry(entry, stage.outputs, self.run_dir, self.record_path(stage.name))
 
 
 def _describe(identity: dict[str, Any]) -> str:
