@@ -3,9 +3,10 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
+LAUNCHERS_STAMP := $(VENV)/.installed-launchers
 export MUJOCO_GL ?= egl
 
-.PHONY: install test test-slow run bench lint
+.PHONY: install test test-slow test-launchers run bench lint
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -21,6 +22,15 @@ test: $(STAMP)
 
 test-slow: $(STAMP)
 	$(PY) -m pytest -q -m slow
+
+# The recipes through submitit's local executor, a Ray head of their own and joblib (the
+# extras slurm and ray installed first): tests/agrl/test_launchers.py, a few minutes.
+$(LAUNCHERS_STAMP): $(STAMP)
+	$(PY) -m pip install --quiet -e ".[dev,slurm,ray]"
+	touch $(LAUNCHERS_STAMP)
+
+test-launchers: $(LAUNCHERS_STAMP)
+	$(PY) -m pytest -q -m launchers tests/agrl/test_launchers.py
 
 run: $(STAMP)
 	$(VENV)/bin/agrl run experiment=dots_distill

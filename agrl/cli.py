@@ -30,6 +30,7 @@ from omegaconf.errors import OmegaConfBaseException
 
 from agrl.artifacts import write_config
 from agrl.conf.schema import config_errors, error_line
+from agrl.launchers import launcher_choice, missing_launcher
 from agrl.pipeline import STAGES as PIPELINE_STAGES
 from agrl.pipeline import Pipeline, run_stages, summary_table
 from agrl.policy import main_evaluate
@@ -69,11 +70,14 @@ def _check_config(cfg: DictConfig) -> None:
 
 def _group_choice_error(overrides: list[str]) -> str | None:
     """The first ``group=choice`` of ``overrides`` naming a choice that ``agrl/conf/group/``
-    does not hold, in one line (Hydra would say it in ten)."""
+    does not hold, in one line (Hydra would say it in ten). Hydra's own groups (``hydra/...``)
+    are left to Hydra: its plugins add their choices."""
     for override in overrides:
         key, sep, value = override.lstrip("+").partition("=")
         group = CONF_DIR / key
-        if not sep or not group.is_dir() or value == "null" or not PLAIN_CHOICE.fullmatch(value):
+        if not sep or key.startswith("hydra/") or not group.is_dir():
+            continue
+        if value == "null" or not PLAIN_CHOICE.fullmatch(value):
             continue
         if not (group / f"{value}.yaml").is_file():
             choices = ", ".join(sorted(p.stem for p in group.glob("*.yaml")))
@@ -100,7 +104,8 @@ def main(argv: list[str] | None = None) -> int:
     if not argv or argv[0] in ("-h", "--help"):
         print(__doc__.strip() + "\n\n" + USAGE)
         return 0 if argv else CONFIG_ERROR
-    stage, overrides = argv[0], argv[1:]
+    command = stage = argv[0]
+    overrides = argv[1:]
     if stage == "report":  # compares finished runs: plain arguments, no Hydra config
         _configure_logging()
         return main_report(overrides)
@@ -127,6 +132,10 @@ def main(argv: list[str] | None = None) -> int:
     bad_choice = _group_choice_error(overrides)
     if bad_choice is not None:
         print(f"agrl {stage}: error: {bad_choice}", file=sys.stderr)
+        return CONFIG_ERROR
+    missing = missing_launcher(launcher_choice(overrides))
+    if missing is not None:  # Hydra would only say that it finds no such config
+        print(f"agrl {command}: {missing}", file=sys.stderr)
         return CONFIG_ERROR
     started = False
 

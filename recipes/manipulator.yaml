@@ -4,7 +4,7 @@
 #   agrl recipe manipulator [overrides]      then: agrl report multirun/manipulator
 defaults:
   - config                     # agrl's main config (agrl/conf/config.yaml)
-  - override hydra/launcher: joblib
+  - override hydra/launcher: joblib  # 2 jobs at once (agrl/conf/hydra/launcher/joblib.yaml)
   - _self_
 
 recipe: manipulator
@@ -13,10 +13,11 @@ threads: 1                     # one core per job: the jobs run side by side
 hydra:
   mode: MULTIRUN
   sweep:
-    dir: multirun/${recipe}    # no timestamp: re-running the recipe reuses finished stages
+    # Under the directory of the command, also for jobs that run elsewhere (a Ray worker
+    # starts where its node's `ray start` ran); no timestamp: re-running the recipe reuses
+    # finished stages.
+    dir: ${hydra.runtime.cwd}/multirun/${recipe}
     subdir: ${label}/seed${seed}
-  launcher:
-    n_jobs: 2                  # local processes at once (the cores of a 2-core machine)
   sweeper:
     params:
       +configuration: '[agrl,arm],[agrl_minus,arm],joint_space'  # [a,b]: both in one job

@@ -13,10 +13,8 @@ threads: 1
 hydra:
   mode: MULTIRUN
   sweep:
-    dir: multirun/${recipe}
+    dir: ${hydra.runtime.cwd}/multirun/${recipe}
     subdir: ${label}/seed${seed}
-  launcher:
-    n_jobs: 2
   sweeper:
     params:
       +configuration: agrl,agrl_minus

@@ -15,10 +15,8 @@ env:
 hydra:
   mode: MULTIRUN
   sweep:
-    dir: multirun/${recipe}
+    dir: ${hydra.runtime.cwd}/multirun/${recipe}
     subdir: ${label}/seed${seed}
-  launcher:
-    n_jobs: 2
   sweeper:
     params:
       +configuration: agrl,agrl_discrete

@@ -18,10 +18,8 @@ env:
 hydra:
   mode: MULTIRUN
   sweep:
-    dir: multirun/${recipe}
+    dir: ${hydra.runtime.cwd}/multirun/${recipe}
     subdir: ${reward}/seed${seed}
-  launcher:
-    n_jobs: 2
   sweeper:
     params:
       reward: mse,log,exp

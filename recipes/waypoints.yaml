@@ -25,10 +25,8 @@ learn:
 hydra:
   mode: MULTIRUN
   sweep:
-    dir: multirun/${recipe}
+    dir: ${hydra.runtime.cwd}/multirun/${recipe}
     subdir: seed${seed}
-  launcher:
-    n_jobs: 2
   sweeper:
     params:
       seed: range(0,3)

@@ -44,7 +44,9 @@ hydra:
   run:
     dir: ${run_dir}
   sweep:
-    dir: multirun/${now:%Y-%m-%d_%H-%M-%S}
+    # under the directory of the command, also for jobs that run elsewhere (a Ray worker
+    # starts where its node's `ray start` ran)
+    dir: ${hydra.runtime.cwd}/multirun/${now:%Y-%m-%d_%H-%M-%S}
     subdir: ${hydra.job.num}
   job:
     chdir: false

@@ -1,12 +1,17 @@
 """The recipes (every job of every one composes as pinned: test_composed_configs.py), and one
-run end to end through the joblib launcher."""
+run end to end through the joblib launcher (the others: test_launchers.py)."""
 
+import os
+import sys
+import warnings
 from pathlib import Path
 
 import pytest
 from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
 
 from agrl.cli import CONFIG_ERROR, RECIPES_DIR, main
+from agrl.launchers import EXTRAS
 
 RECIPES = sorted(p.stem for p in RECIPES_DIR.glob("*.yaml"))
 
@@ -27,6 +32,36 @@ def test_the_dots_recipes_keep_the_settings_they_were_measured_with(recipe):
             assert cfg.env.robot_frame_scale == 100.0 and cfg.learn.her_ratio == 0.8
             assert list(cfg.run_stages) == ["explore", "discover", "learn"]
             assert cfg.reward == (reward or ("exp" if recipe == "waypoints" else "mse"))
+
+
+@pytest.mark.parametrize("recipe", RECIPES)
+def test_a_recipe_launches_through_agrls_joblib_config(recipe):
+    with initialize_config_dir(str(RECIPES_DIR), version_base=None), warnings.catch_warnings():
+        warnings.simplefilter("error")  # Hydra's automatic schema matching would warn
+        cfg = compose(recipe, ["hydra.searchpath=[pkg://agrl.conf]"], return_hydra_config=True)
+    assert OmegaConf.get_type(cfg.hydra.launcher).__name__ == "JobLibLauncherConf"
+    assert cfg.hydra.launcher.n_jobs == 2
+    # under the command's directory, wherever a job runs
+    assert cfg.hydra.sweep.dir == os.path.join(os.getcwd(), "multirun", recipe)
+
+
+@pytest.mark.parametrize(
+    ("command", "launcher", "needs"),
+    [
+        (["recipe", "rewards"], "ray", "the Ray launcher: pip install 'agrl[ray]'"),
+        (["recipe", "maze"], "submitit_slurm", "the Submitit launcher: pip install 'agrl[slurm]'"),
+        (["run", "-m"], "submitit_local", "the Submitit launcher: pip install 'agrl[slurm]'"),
+    ],
+)
+def test_a_launcher_without_its_extra_is_one_line_naming_the_extra(
+    tmp_path, monkeypatch, capsys, command, launcher, needs
+):
+    monkeypatch.setitem(sys.modules, EXTRAS[launcher].plugin, None)  # as if not installed
+    monkeypatch.chdir(tmp_path)
+    assert main([*command, f"hydra/launcher={launcher}"]) == CONFIG_ERROR
+    error = f"agrl {command[0]}: hydra/launcher={launcher} needs {needs}\n"
+    assert capsys.readouterr().err == error
+    assert not list(tmp_path.iterdir())  # refused before Hydra ran
 
 
 def test_a_recipe_runs_its_configurations_in_parallel_and_reports(tmp_path: Path, tiny):
