@@ -30,6 +30,7 @@ from omegaconf.errors import OmegaConfBaseException
 
 from agrl.artifacts import write_config
 from agrl.conf.schema import config_errors, error_line
+from agrl.factories import device_error
 from agrl.launchers import launcher_choice, missing_launcher
 from agrl.pipeline import STAGES as PIPELINE_STAGES
 from agrl.pipeline import Pipeline, run_stages, summary_table
@@ -62,8 +63,12 @@ def _configure_logging() -> None:
 
 
 def _check_config(cfg: DictConfig) -> None:
-    """Raises ValueError naming every value of ``cfg`` the config schema refuses."""
+    """Raises ValueError naming every value of ``cfg`` the config schema refuses, and a
+    ``device`` this machine does not have (it would fail deep inside the first stage)."""
     errors = config_errors(cfg)
+    unusable = device_error(cfg.device)
+    if unusable is not None:
+        errors.append(unusable)
     if errors:
         raise ValueError("bad config: " + "; ".join(errors))
 

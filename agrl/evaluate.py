@@ -116,8 +116,9 @@ class Evaluator:
         n = learn.eval_targets if targets is None else len(targets)
         self.env = make_goal_env(cfg, goal_model, n, *self.env_seeds)
         if targets is None:
-            generator = torch.Generator(device=self.env.device).manual_seed(learn.eval_seed)
-            self.targets = self.base_env.sample_valid_goals(n, generator)
+            # A CPU generator: the same held-out targets whatever device the run is on.
+            generator = torch.Generator().manual_seed(learn.eval_seed)
+            self.targets = self.base_env.sample_valid_goals(n, generator).to(self.env.device)
         else:
             self.targets = targets.to(self.env.device, torch.float32)
         with torch.no_grad():

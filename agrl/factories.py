@@ -43,6 +43,30 @@ def plain(cfg: DictConfig | Mapping[str, Any]) -> dict[str, Any]:
     return dict(cfg)
 
 
+def device_error(device: str) -> str | None:
+    """Why the config's ``device`` cannot run on this machine, in one line; None when it can.
+
+    Accepted are ``cpu``, ``cuda`` and ``cuda:N`` for a CUDA device this machine has.
+    """
+    try:
+        parsed = torch.device(device)
+    except (RuntimeError, TypeError):
+        parsed = None
+    if parsed is None or parsed.type not in ("cpu", "cuda"):
+        return f"device={device!r}: expected cpu, cuda or cuda:N"
+    if parsed.type == "cuda" and not torch.cuda.is_available():
+        return f"device={device!r}: this machine has no CUDA device (use device=cpu)"
+    if parsed.type == "cuda" and (parsed.index or 0) >= torch.cuda.device_count():
+        return f"device={device!r}: this machine has {torch.cuda.device_count()} CUDA device(s)"
+    return None
+
+
+def available_device(device: str) -> str:
+    """``device`` when this machine can run it, else ``"cpu"``: the files of a run trained on
+    a GPU still load and act on a machine without one."""
+    return "cpu" if device_error(device) is not None else device
+
+
 def make_env(
     env_cfg: DictConfig | Mapping[str, Any],
     num_envs: int,

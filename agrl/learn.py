@@ -359,7 +359,9 @@ class Checkpointer:
                         "from the start"
                     )
         buffer.loads(self.path / "replay_buffer")
-        return torch.load(self.path / "state.pt", weights_only=False)
+        # On the CPU: generator states must be CPU tensors, and every part copies its state
+        # onto its own device when loading it.
+        return torch.load(self.path / "state.pt", map_location="cpu", weights_only=False)
 
 
 @dataclasses.dataclass
@@ -523,6 +525,8 @@ def _training_state(
         "torch_rng": torch.get_rng_state(),
         "progress": dataclasses.asdict(progress),
     }
+    if env.device.type == "cuda":  # the exploration and target-policy noise draw on it
+        state["cuda_rng"] = torch.cuda.get_rng_state(env.device)
     if guide is not None:
         state["guide_rng"] = guide.rng_state()
     return state
@@ -537,6 +541,8 @@ def _restore(
     collector.load_state_dict(state["collector"])
     env.base_env.load_state_dict(state["base_env"])
     torch.set_rng_state(state["torch_rng"])
+    if "cuda_rng" in state and env.device.type == "cuda":
+        torch.cuda.set_rng_state(state["cuda_rng"], env.device)
     if guide is not None:
         guide.set_rng_state(state["guide_rng"])
     return Progress(**state["progress"])

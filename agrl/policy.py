@@ -51,7 +51,7 @@ from agrl.discover import GOAL_MODEL_FILE
 from agrl.distill import STUDENT_FILE, make_student
 from agrl.envs.plotting import save_trajectories_gif, save_trajectories_png
 from agrl.evaluate import EvalResult, Evaluator, evaluation_seeds
-from agrl.factories import POLICY_GOAL, make_goal_env
+from agrl.factories import POLICY_GOAL, available_device, make_goal_env
 from agrl.learn import ACTOR_FILE, make_actor_critic
 from agrl.modules import (
     GoalModel,
@@ -199,7 +199,8 @@ def load_policy(run_dir: str | Path, which: str = "auto", device: str | None = N
         which: ``"actor"`` (the TD3 actor of ``agrl learn``), ``"student"`` (the distilled
             student of ``agrl distill``) or ``"auto"``: the student when there is one (the
             policy ``agrl run`` reports last), else the actor.
-        device: where to put it (default: the run's ``device``).
+        device: where to put it (default: the run's ``device``, or the CPU on a machine
+            without it: a run trained on CUDA loads anywhere).
 
     Raises:
         ValueError: in one line naming the file: a missing run directory or file, or a file
@@ -213,6 +214,13 @@ def load_policy(run_dir: str | Path, which: str = "auto", device: str | None = N
     cfg = _load_config(run_dir / CONFIG_FILE)
     if device is not None:
         cfg.device = device
+    elif available_device(cfg.device) != cfg.device:
+        log.info(
+            "%s was trained on %s, which this machine lacks: loading it on the CPU",
+            run_dir,
+            cfg.device,
+        )
+        cfg.device = "cpu"
     if which == "auto":
         which = "student" if (run_dir / STUDENT_FILE).is_file() else "actor"
     policy_file = STUDENT_FILE if which == "student" else ACTOR_FILE

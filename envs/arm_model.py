@@ -251,7 +251,7 @@ class ArmModel:
         """``n`` configurations [n, 7] (float32) uniform over the joint limits, capsule ignored."""
         low = torch.as_tensor(self.joint_low)
         high = torch.as_tensor(self.joint_high)
-        u = torch.rand(_count(n), NUM_JOINTS, generator=generator, dtype=torch.float64)
+        u = _draw(torch.rand, (_count(n), NUM_JOINTS), generator)
         return (low + u * (high - low)).float()
 
     def sample_valid_goals(self, n: int, generator: torch.Generator | None = None) -> torch.Tensor:
@@ -293,9 +293,9 @@ class ArmModel:
     # ------------------------------------------------------------ inverse kinematics
 
     def _ik_candidates(self, m: int, generator: torch.Generator | None) -> np.ndarray:
-        u = torch.rand(m, 4, generator=generator, dtype=torch.float64).numpy()
-        seed_noise = torch.randn(m, NUM_JOINTS, generator=generator, dtype=torch.float64).numpy()
-        axis_noise = torch.randn(m, 3, generator=generator, dtype=torch.float64).numpy()
+        u = _draw(torch.rand, (m, 4), generator).numpy()
+        seed_noise = _draw(torch.randn, (m, NUM_JOINTS), generator).numpy()
+        axis_noise = _draw(torch.randn, (m, 3), generator).numpy()
         # Uniform on the disc and along the height; uniform in the rotation-vector ball.
         radius = self.capsule_radius * np.sqrt(u[:, 0])
         angle = 2 * math.pi * u[:, 1]
@@ -347,6 +347,14 @@ def _count(n: int) -> int:
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
         raise ValueError(f"n must be a non-negative integer, got {n!r}")
     return int(n)
+
+
+def _draw(sample, shape: tuple[int, ...], generator: torch.Generator | None) -> torch.Tensor:
+    """``sample(shape)`` in float64 on the CPU, where MuJoCo and numpy use it, drawn on
+    ``generator``'s device: torch refuses a CUDA generator for a CPU draw, and a stage on
+    CUDA hands the env its CUDA generators."""
+    device = "cpu" if generator is None else generator.device
+    return sample(shape, generator=generator, dtype=torch.float64, device=device).cpu()
 
 
 def _as_joint_tensor(q: torch.Tensor) -> torch.Tensor:

@@ -313,14 +313,21 @@ class DiffDriveEnv(EnvBase):
         flat, inside = self._cells(goals)
         return inside & self._reachable_flat[flat]
 
+    def _draw_device(self, generator: torch.Generator | None) -> torch.device:
+        """Where a draw from ``generator`` happens: on its own device (torch refuses a CPU
+        generator for a CUDA draw), so that a CPU generator gives the same numbers whichever
+        device the env lives on; on the env's device without one."""
+        return self.device if generator is None else generator.device
+
     def sample_valid_goals(self, n: int, generator: torch.Generator | None = None) -> torch.Tensor:
-        """``n`` positions uniform over the reachable collision-free space, ``[n, 2]``."""
-        pick = torch.randint(
-            len(self._reachable_cells), (n,), generator=generator, device=self.device
-        )
-        cells = self._reachable_cells[pick]
+        """``n`` positions uniform over the reachable collision-free space, ``[n, 2]``, on the
+        env's device (drawn on ``generator``'s)."""
+        draw_on = self._draw_device(generator)
+        pick = torch.randint(len(self._reachable_cells), (n,), generator=generator, device=draw_on)
+        cells = self._reachable_cells[pick.to(self.device)]
         corner = torch.stack((cells % WORLD_SIZE, cells // WORLD_SIZE), dim=-1).float()
-        return corner + torch.rand((n, 2), generator=generator, device=self.device)
+        offset = torch.rand((n, 2), generator=generator, device=draw_on)
+        return corner + offset.to(self.device)
 
     def _make_coverage_index(self) -> torch.Tensor:
         """Map from coarse bin to its index among the bins holding reachable space (or -1)."""
@@ -352,10 +359,12 @@ class DiffDriveEnv(EnvBase):
         return torch.where(self.is_valid_goal(goals), index, torch.full_like(index, -1))
 
     def sample_uniform_states(self, n: int, generator: torch.Generator | None = None) -> TensorDict:
-        """States uniform over the map's box, ignoring obstacles (the paper's AGRL- baseline)."""
+        """States uniform over the map's box, ignoring obstacles (the paper's AGRL- baseline),
+        on the env's device (drawn on ``generator``'s)."""
         box = torch.tensor([WORLD_SIZE, WORLD_SIZE, 2 * math.pi], device=self.device)
         offset = torch.tensor([0.0, 0.0, -math.pi], device=self.device)
-        state = torch.rand((n, 3), generator=generator, device=self.device) * box + offset
+        unit = torch.rand((n, 3), generator=generator, device=self._draw_device(generator))
+        state = unit.to(self.device) * box + offset
         return TensorDict(
             {
                 "state": state,

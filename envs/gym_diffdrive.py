@@ -42,7 +42,7 @@ class DiffDriveGymEnv(gym.Env):
         self._td = None
 
     def _result(self) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-        td = self._td
+        td = self._td.cpu()  # gymnasium's arrays are numpy, whatever ``device`` the env has
         info = {"achieved_goal": td["achieved_goal"][0].numpy(), "state": td["state"][0].numpy()}
         return td["observation"][0].numpy().copy(), info
 

@@ -64,7 +64,7 @@ def fit_goal_model(
     rather than its TensorDict ``forward``, so the cost per batch is the network's.
 
     Args:
-        model: the goal model; it stays on its device, the data is moved there.
+        model: the goal model; it stays on its device, the data and the loss are moved there.
         loss_module: the model's loss (e.g. :class:`~agrl.modules.VAELoss`); may be ``None``
             when ``epochs == 0`` (the identity model has nothing to train).
         goal_features: ``[n, goal_dim]`` training goal features (e.g. the archive's
@@ -114,6 +114,9 @@ def fit_goal_model(
         raise ValueError(f"{type(model).__name__} has no trainable parameters: use epochs=0")
 
     device = model.device
+    # A loss built before ``model.to(device)`` keeps its own buffers (the VQ-VAE's code
+    # usage counts) where it was built.
+    loss_module.to(device)
     with torch.no_grad():
         data = model.normalize(goal_features.to(device))
     n = data.shape[0]
