@@ -35,8 +35,12 @@ test-launchers: $(LAUNCHERS_STAMP)
 run: $(STAMP)
 	$(VENV)/bin/agrl run experiment=dots_distill
 
+# The CPU benchmarks; bench/launchers.py needs the extras (make test-launchers installs them)
+# and bench/gpu.py a CUDA device: run those by hand.
+CPU_BENCHES := $(filter-out bench/launchers.py bench/gpu.py,$(wildcard bench/*.py))
+
 bench: $(STAMP)
-	for f in bench/*.py; do echo "== $$f"; $(PY) $$f || exit 1; done
+	for f in $(CPU_BENCHES); do echo "== $$f"; $(PY) $$f || exit 1; done
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
