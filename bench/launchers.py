@@ -41,19 +41,7 @@ from agrl.launchers import end_session, local_ray_head, missing_launcher
 
 RECIPE = "mobile_continuous_vs_discrete"
 TINY = [
-    "cache=false",
-    "explore.env_steps=3200",
-    "explore.num_envs=32",
-    "explore.explore_steps=20",
-    "env.max_steps=20",
-    "goal_space.train.epochs=5",
-    "learn.env_steps=640",
-    "learn.num_envs=16",
-    "learn.warmup_frames=320",
-    "learn.eval_every=640",
-    "learn.checkpoint_every=640",
-    "learn.eval_targets=8",
-    "learn.batch_size=64",
+    "experiment=smoke",  # budgets of seconds (agrl/conf/experiment/smoke.yaml)
 ]
 ENV = {**os.environ, "TQDM_DISABLE": "1", "OPENBLAS_NUM_THREADS": "1", "MUJOCO_GL": "egl"}
 LAUNCHERS = ("basic", "joblib", "submitit_local", "ray")

@@ -22,6 +22,7 @@ defaults:
   #   | arm_her: the arm's learning settings alone
   #   paper | original: the paper's text / its authors' code on the mobile robot
   #   paper_arm | original_arm: the same on the arm
+  #   smoke: budgets of seconds, to check an installation or a launcher
   - experiment: null
 
 reward_sigma2: 100.0           # temperature of the exp reward, goal-feature units

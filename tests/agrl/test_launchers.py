@@ -32,19 +32,7 @@ RECIPE = "mobile_continuous_vs_discrete"  # two configurations: AGRL and AGRL-di
 # Seconds per job: a small archive, a few epochs, one evaluation of 640 learning steps.
 TINY = [
     "seed=0",
-    "cache=false",  # each launcher computes every stage itself
-    "explore.env_steps=3200",
-    "explore.num_envs=32",
-    "explore.explore_steps=20",
-    "env.max_steps=20",
-    "goal_space.train.epochs=5",
-    "learn.env_steps=640",
-    "learn.num_envs=16",
-    "learn.warmup_frames=320",
-    "learn.eval_every=640",
-    "learn.checkpoint_every=640",
-    "learn.eval_targets=8",
-    "learn.batch_size=64",
+    "experiment=smoke",  # budgets of seconds (agrl/conf/experiment/smoke.yaml)
 ]
 # Every job's process: no progress bars; BLAS on one thread, as threads=1 puts torch (on a
 # loaded 2-core machine, scipy's OpenBLAS threads make discover's mixture fit ~6x slower).
