@@ -11,7 +11,9 @@ The recipe, top to bottom (every hyper-parameter is in ``agrl/conf/learn/td3.yam
 3. :func:`make_buffer` and :func:`make_collector`: TorchRL's ``Collector`` gathers one
    episode per robot per batch (uniform random actions for the first ``warmup_frames``) into
    a ``TensorDictReplayBuffer`` (TorchRL's HER buffer with ``learn.her``);
-4. after each batch, ``updates_per_step`` x frames TD3 updates;
+4. after each batch, ``updates_per_step`` x frames TD3 updates on sampled transitions, their
+   rewards recomputed at the exp reward's current temperature and, with ``learn.geodesic``,
+   rewritten from the distance through explored space (:func:`make_geodesic_reward`);
 5. :class:`LearnEvaluation`: every ``eval_every`` env steps the deterministic policy is
    evaluated on held-out targets (:class:`~agrl.evaluate.Evaluator`; with ``env.waypoints``
    also following waypoints planned through the exploration archive), and every
@@ -54,6 +56,7 @@ from agrl.factories import POLICY_GOAL, make_planner, make_stage_goal_env, waypo
 from agrl.loggers import log_figures, log_metrics
 from agrl.modules import (
     CellArchive,
+    GeodesicReward,
     GoalModel,
     GoalRelabeler,
     GuidedCollectionPolicy,
@@ -116,8 +119,12 @@ def _archive(cfg: DictConfig, run_dir: Path) -> CellArchive | None:
     waypoints need it."""
     if cfg.learn.start not in ("fixed", "archive"):
         raise ValueError(f"learn.start={cfg.learn.start!r}: expected 'fixed' or 'archive'")
+    learn = cfg.learn
     needed = (
-        cfg.learn.start == "archive" or cfg.learn.goals != "prior" or cfg.learn.guide_fraction > 0
+        learn.start == "archive"
+        or learn.goals != "prior"
+        or learn.guide_fraction > 0
+        or learn.geodesic != "none"
     )
     if not needed and waypoint_options(cfg) is None:
         return None
@@ -260,6 +267,25 @@ class RewardTemperature:
             )
             batch.set(("next", "reward"), reward)
         return batch
+
+
+def make_geodesic_reward(cfg: DictConfig, archive: CellArchive | None) -> GeodesicReward | None:
+    """The rewriting of sampled rewards of ``learn.geodesic`` (None when ``none``), with the
+    distance through the archive's graph of the env's waypoint settings (``env.waypoints``:
+    its link radius and clearance costs; ``enabled`` only concerns evaluation)."""
+    learn = cfg.learn
+    if learn.geodesic == "none":
+        return None
+    options = cfg.env.get("waypoints")
+    if options is None:
+        raise ValueError(
+            f"learn.geodesic={learn.geodesic} measures distances over the archive graph of the "
+            f"env's waypoint settings, but env={cfg.env.name} has no env.waypoints"
+        )
+    planner = make_planner(options, archive.goals)
+    return GeodesicReward(
+        planner.distances, learn.geodesic, gamma=learn.gamma, scale=learn.geodesic_scale
+    )
 
 
 def _mean_losses(losses: list) -> dict[str, float]:
@@ -586,7 +612,9 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
     env = make_train_env(cfg, goal_model, archive)
     agent = make_agent(cfg, env, goal_model)
     temperature = RewardTemperature(cfg, env)
-    buffer, stored_keys = make_buffer(cfg, env, agent.update.loss.in_keys, temperature.keys)
+    geodesic = make_geodesic_reward(cfg, archive)
+    reward_keys = temperature.keys + (geodesic.keys if geodesic is not None else [])
+    buffer, stored_keys = make_buffer(cfg, env, agent.update.loss.in_keys, reward_keys)
     collector, guide = make_collector(cfg, env, agent.policy, archive)
     evaluation = LearnEvaluation(cfg, goal_model, archive, run_dir, logger)
     checkpointer = Checkpointer(run_dir)
@@ -613,7 +641,10 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
         temperature.update(progress.frames)  # for the next episodes and the updates below
         if progress.frames > learn.warmup_frames:
             steps = round(learn.updates_per_step * batch.numel())
-            losses = [agent.update(temperature.fresh(buffer.sample())) for _ in range(steps)]
+            losses = []
+            for _ in range(steps):
+                sample = temperature.fresh(buffer.sample())
+                losses.append(agent.update(geodesic(sample) if geodesic is not None else sample))
             progress.updates += steps
             train.update(_mean_losses(losses))
         elapsed = time.perf_counter() - tic

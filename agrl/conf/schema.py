@@ -53,6 +53,7 @@ from agrl.loggers import BACKENDS
 from agrl.modules import GOAL_SAMPLERS
 from agrl.modules.explore.selectors import SELECTORS
 from agrl.modules.goals.gaussian_mlp import ACTIVATIONS
+from agrl.modules.learn.geodesic import GEODESIC_MODES
 from agrl.modules.learn.goal_transform import REWARDS
 from agrl.modules.learn.td3_update import LOSS_FUNCTIONS
 
@@ -278,6 +279,8 @@ class LearnConfig:
     guide_fraction: float = _bounded(ge=0, le=1)
     sigma2_decay: float = _bounded(gt=0, le=1)
     sigma2_decay_episodes: int = _bounded(ge=1)
+    geodesic: str = _choice(GEODESIC_MODES)
+    geodesic_scale: float = _bounded(gt=0)
     gamma: float = _bounded(ge=0, le=1)
     tau: float = _bounded(gt=0, le=1)
     policy_noise: float = _bounded(ge=0)

@@ -33,7 +33,8 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 from scipy.spatial import cKDTree
 
-MAX_NEXT_HOP_CELLS = 20_000  # all-pairs next-hop table: cells^2 int32 (1.6 GB at 20k)
+MAX_TABLE_CELLS = 20_000  # all-pairs tables: cells^2 int32 or float32 (1.6 GB at 20k)
+DISTANCE_ROWS = 1024  # sources per Dijkstra call: its float64 rows are cast in chunks
 
 
 class ArchivePlanner:
@@ -91,6 +92,7 @@ class ArchivePlanner:
         cost = links.data * (1.0 + clearance_weight * (1.0 - edge_density) ** 2)
         self._graph = coo_matrix((cost, (links.row, links.col)), shape=links.shape).tocsr()
         self._next_hop: torch.Tensor | None = None
+        self._distance: torch.Tensor | None = None
 
     def _node_paths(self, starts: np.ndarray, targets: np.ndarray) -> list[np.ndarray]:
         """Archive cells from the cell nearest each start to the one nearest its target."""
@@ -117,22 +119,78 @@ class ArchivePlanner:
         marks = np.append(marks, along[-1])
         return np.stack([np.interp(marks, along, dim) for dim in polyline.T], axis=-1)
 
+    def _check_table_size(self, method: str) -> None:
+        cells = len(self.points)
+        if cells > MAX_TABLE_CELLS:
+            raise ValueError(
+                f"{method} tabulates all pairs of the {cells} archive cells; at most "
+                f"{MAX_TABLE_CELLS} fit in memory (use a coarser archive cell)"
+            )
+
     def _next_hop_table(self) -> torch.Tensor:
         """``[cells, cells]``: the cell after ``i`` on the shortest path from ``i`` to ``j``
         (-1 where ``j`` is unreachable from ``i``), computed once (all-pairs Dijkstra)."""
         if self._next_hop is None:
-            cells = len(self.points)
-            if cells > MAX_NEXT_HOP_CELLS:
-                raise ValueError(
-                    f"next_waypoints tabulates all pairs of the {cells} archive cells; at most "
-                    f"{MAX_NEXT_HOP_CELLS} fit in memory (use a coarser archive cell)"
-                )
+            self._check_table_size("next_waypoints")
             _, predecessors = dijkstra(self._graph, directed=False, return_predecessors=True)
             # The graph is undirected: the cell before i on the path from j to i is the cell
             # after i on the path from i to j.
             table = torch.from_numpy(np.ascontiguousarray(predecessors.T))
             self._next_hop = table.clamp_(min=-1)
         return self._next_hop
+
+    def _distance_table(self) -> torch.Tensor:
+        """``[cells, cells]`` float32: the cost of the shortest path between two cells; pairs
+        in different components of the graph get the largest finite cost (so a distance
+        stays finite, and no pair seems nearer than one that is connected)."""
+        if self._distance is None:
+            self._check_table_size("distances")
+            cells = len(self.points)
+            table = np.empty((cells, cells), dtype=np.float32)
+            for first in range(0, cells, DISTANCE_ROWS):
+                rows = np.arange(first, min(first + DISTANCE_ROWS, cells))
+                table[rows] = dijkstra(self._graph, directed=False, indices=rows)
+            finite = np.isfinite(table)
+            table[~finite] = table[finite].max()
+            self._distance = torch.from_numpy(table)
+        return self._distance
+
+    @torch.no_grad()
+    def distances(self, starts: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
+        """The distance through explored space from each start to its target, ``[...]``.
+
+        Between two points in one archive cell (the nearest cell of each), their straight
+        distance; otherwise the straight distance to the start's cell, the cost of the
+        shortest path through the archive's cells, and the straight distance from the
+        target's cell. With ``clearance_weight=0`` that cost is the path's length; otherwise
+        links along the borders of explored space count more. All pairs of cells are
+        tabulated on the first call (``cells^2`` float32), so every later call is a look-up.
+
+        Args:
+            starts: goal features ``[..., goal_dim]``.
+            targets: goal features of the same shape.
+        """
+        if starts.shape != targets.shape or starts.shape[-1] != self.points.shape[-1]:
+            raise ValueError(
+                f"starts {tuple(starts.shape)} and targets {tuple(targets.shape)} must have "
+                f"one shape [..., {self.points.shape[-1]}]"
+            )
+        table = self._distance_table()
+        flat_starts = starts.detach().reshape(-1, starts.shape[-1]).cpu().float()
+        flat_targets = targets.detach().reshape(-1, targets.shape[-1]).cpu().float()
+        _, start_cells = self._tree.query(flat_starts.double().numpy())
+        _, target_cells = self._tree.query(flat_targets.double().numpy())
+        start_cell = torch.as_tensor(start_cells, dtype=torch.long)
+        target_cell = torch.as_tensor(target_cells, dtype=torch.long)
+        points = torch.as_tensor(self.points, dtype=torch.float32)
+        through = (
+            (flat_starts - points[start_cell]).norm(dim=-1)
+            + table[start_cell, target_cell]
+            + (points[target_cell] - flat_targets).norm(dim=-1)
+        )
+        straight = (flat_starts - flat_targets).norm(dim=-1)
+        distance = torch.where(start_cell == target_cell, straight, through)
+        return distance.reshape(starts.shape[:-1]).to(device=targets.device, dtype=targets.dtype)
 
     @torch.no_grad()
     def next_waypoints(self, starts: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:

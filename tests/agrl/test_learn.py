@@ -301,3 +301,45 @@ def test_the_exp_reward_anneals_and_sampled_rewards_follow(
     learn.run_learn(cfg, run_dir)
     rows = read_csv(run_dir / "metrics.csv")
     assert [float(r["train/reward_sigma2"]) for r in rows] == [100.0, 50.0, 25.0, 12.5]
+
+
+@pytest.mark.parametrize("mode", ["shaping", "reward"])
+def test_geodesic_rewards_are_what_the_updates_learn_from(
+    room_run, open_room, compose_config, tmp_path, monkeypatch, mode
+):
+    from agrl.factories import make_planner
+    from agrl.modules import TD3Update
+
+    keys = ["achieved_goal", "goal_state", ("next", "achieved_goal"), ("next", "reward")]
+    sampled = []
+    update = TD3Update.__call__
+
+    def recording_update(self, batch):
+        sampled.append(batch.select(*keys, strict=False).clone())
+        return update(self, batch)
+
+    monkeypatch.setattr(TD3Update, "__call__", recording_update)
+    run_dir = _copy(room_run, tmp_path)
+    settings = ["reward=distance", f"learn.geodesic={mode}", "learn.geodesic_scale=50"]
+    cfg = compose_config(*open_room, *settings, "learn.env_steps=2880", "learn.gamma=0.9")
+    run_learn(cfg, run_dir)
+    assert sampled
+    batch = sampled[-1]
+    planner = make_planner(cfg.env.waypoints, CellArchive.load(run_dir / "archive").goals)
+    goal = batch["goal_state"]
+    after = -planner.distances(batch["next", "achieved_goal"], goal)[:, None] / 50
+    if mode == "reward":
+        expected = after
+    else:  # the env's reward (relabelled by HER) plus the shaping
+        before = -planner.distances(batch["achieved_goal"], goal)[:, None] / 50
+        distance = (batch["next", "achieved_goal"] - goal).norm(dim=-1, keepdim=True)
+        expected = -distance + 0.9 * after - before
+    assert torch.allclose(batch["next", "reward"], expected, atol=1e-4)
+
+
+def test_geodesic_rewards_need_the_envs_archive_graph(compose_config):
+    from agrl.learn import make_geodesic_reward
+
+    cfg = compose_config("experiment=arm", "learn.geodesic=shaping")
+    with pytest.raises(ValueError, match="env=arm has no env.waypoints"):
+        make_geodesic_reward(cfg, archive=None)

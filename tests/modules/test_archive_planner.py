@@ -96,7 +96,7 @@ def test_a_target_nearer_than_spacing_or_out_of_reach_is_its_own_waypoint():
 
 
 def test_too_large_an_archive_for_the_next_hop_table_is_refused(monkeypatch):
-    monkeypatch.setattr(archive_planner, "MAX_NEXT_HOP_CELLS", 10)
+    monkeypatch.setattr(archive_planner, "MAX_TABLE_CELLS", 10)
     planner = ArchivePlanner(_around_a_square(), link_radius=0.6, spacing=1.0)
     with pytest.raises(ValueError, match=r"all pairs of the \d+ archive cells; at most 10"):
         planner.next_waypoints(torch.zeros(1, 2), torch.ones(1, 2))

@@ -26,6 +26,12 @@ guide_fraction: 0.0            # share of training episodes whose behaviour foll
 sigma2_decay: 1.0              # the exp reward's reward_sigma2 is multiplied by this every ...
 sigma2_decay_episodes: 4000    # ... this many training episodes (the original: 0.85 every 4000;
                                # 1.0: constant); sampled rewards are recomputed at the current one
+geodesic: none                 # sampled rewards from the distance d through explored space (the
+                               # path cost over env.waypoints' archive graph; not in the paper):
+                               # none | shaping: r + gamma Phi(s') - Phi(s), Phi = -d / scale
+                               # (potential-based: the optimal policy is kept) | reward: the
+                               # reward replaced by -d(s', g) / scale
+geodesic_scale: 100.0          # ... that scale: goal-feature units of distance per unit
 gamma: 0.98                    # discount (time-limit ends bootstrap: truncated, not terminated)
 tau: 0.005                     # target-network soft-update rate
 policy_noise: 0.2              # TD3 target-policy smoothing noise (std)

@@ -1,0 +1,126 @@
+"""Training rewards that know the way round obstacles: the distance through explored space.
+
+A reward that falls with the straight distance to the goal (``mse``, ``exp``, ``distance``)
+has a local optimum in front of every obstacle between the robot and its goal: pushing
+straight at the goal. The exploration archive knows the detour: the shortest path through
+its linked cells (:meth:`~agrl.modules.ArchivePlanner.distances`). :class:`GeodesicReward`
+uses that distance ``d(s, g)`` on the transitions a learner samples, in one of two ways:
+
+- ``"shaping"``: potential-based shaping (Ng, Harada and Russell, 1999),
+  ``r + gamma * Phi(s', g) - Phi(s, g)`` with ``Phi(s, g) = -d(s, g) / scale``. The learner
+  is paid for progress along the detour, and the optimal policy of the original reward is
+  unchanged (the added terms telescope to ``-Phi(s_0, g)`` over an episode);
+- ``"reward"``: the reward replaced by ``-d(s', g) / scale``.
+
+It rewrites sampled batches rather than the env's reward, after the replay buffer has
+relabelled their goals (HER), so relabelled goals are shaped with their own distances.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.utils import NestedKey
+
+GEODESIC_MODES = ("none", "shaping", "reward")
+
+
+class GeodesicReward:
+    """Rewrites the rewards of sampled transitions with the distance through explored space.
+
+    Args:
+        distance: ``(starts, targets) -> [...]`` distances between goal features
+            ``[..., goal_dim]``, e.g. :meth:`agrl.modules.ArchivePlanner.distances`.
+        mode: ``"shaping"`` (add ``gamma * Phi(s', g) - Phi(s, g)``) or ``"reward"``
+            (replace the reward by ``-d(s', g) / scale``).
+        gamma: the learner's discount; shaping keeps the optimal policy only with the
+            discount of the TD target.
+        scale: distance (goal-feature units) per unit of potential or reward.
+        achieved_goal_key: the goal features of ``s`` (and, under ``"next"``, of ``s'``).
+        goal_state_key: the goal's features (the decoded goal the reward compares with).
+        reward_key: the reward rewritten.
+        terminated_key: where an episode ends for good, the potential of ``s'`` is 0.
+
+    Raises:
+        ValueError: an unknown ``mode``, a non-positive ``scale`` or ``gamma`` outside (0, 1].
+
+    Example:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> from agrl.modules import ArchivePlanner, GeodesicReward
+        >>> # explored states around the unexplored square (1, 3)^2
+        >>> grid = torch.cartesian_prod(torch.arange(0.0, 4.5, 0.5), torch.arange(0.0, 4.5, 0.5))
+        >>> planner = ArchivePlanner(
+        ...     grid[~((grid > 1) & (grid < 3)).all(-1)], 0.6, 1.0, clearance_weight=0.0
+        ... )
+        >>> shaping = GeodesicReward(planner.distances, "shaping", gamma=1.0, scale=1.0)
+        >>> step = {  # from (0, 2) to (0, 1.5), round the square toward (4, 2)
+        ...     "achieved_goal": torch.tensor([[0.0, 2.0]]),
+        ...     "goal_state": torch.tensor([[4.0, 2.0]]),
+        ...     "next": {
+        ...         "achieved_goal": torch.tensor([[0.0, 1.5]]),
+        ...         "reward": torch.zeros(1, 1),
+        ...         "terminated": torch.zeros(1, 1, dtype=torch.bool),
+        ...     },
+        ... }
+        >>> batch = TensorDict(step, batch_size=[1])
+        >>> round(float(shaping(batch)["next", "reward"]), 2)  # moving along the detour pays
+        0.5
+    """
+
+    def __init__(
+        self,
+        distance: Callable[[torch.Tensor, torch.Tensor], torch.Tensor],
+        mode: str,
+        gamma: float,
+        scale: float,
+        *,
+        achieved_goal_key: NestedKey = "achieved_goal",
+        goal_state_key: NestedKey = "goal_state",
+        reward_key: NestedKey = ("next", "reward"),
+        terminated_key: NestedKey = ("next", "terminated"),
+    ) -> None:
+        if mode not in GEODESIC_MODES[1:]:
+            raise ValueError(f"mode={mode!r}: expected one of {GEODESIC_MODES[1:]}")
+        if not scale > 0:
+            raise ValueError(f"scale must be positive, got {scale!r}")
+        if not 0 < gamma <= 1:
+            raise ValueError(f"gamma must be in (0, 1], got {gamma!r}")
+        self.distance = distance
+        self.mode = mode
+        self.gamma = float(gamma)
+        self.scale = float(scale)
+        self.achieved_goal_key = achieved_goal_key
+        self.goal_state_key = goal_state_key
+        self.reward_key = reward_key
+        self.terminated_key = terminated_key
+
+    @property
+    def keys(self) -> list[NestedKey]:
+        """The entries of a transition it reads (a replay buffer must store them)."""
+        keys = [self.goal_state_key, ("next", self.achieved_goal_key), self.reward_key]
+        if self.mode == "shaping":
+            keys += [self.achieved_goal_key, self.terminated_key]
+        return keys
+
+    def potential(self, achieved_goal: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
+        """``Phi(s, g) = -d(s, g) / scale``, ``[..., 1]``."""
+        return -self.distance(achieved_goal, goal).unsqueeze(-1) / self.scale
+
+    @torch.no_grad()
+    def __call__(self, batch: TensorDictBase) -> TensorDictBase:
+        """``batch`` with its rewards rewritten (in place)."""
+        goal = batch.get(self.goal_state_key)
+        after = batch.get(("next", self.achieved_goal_key))
+        if self.mode == "reward":
+            batch.set(self.reward_key, self.potential(after, goal))
+            return batch
+        before = batch.get(self.achieved_goal_key)
+        both = self.potential(torch.cat((before, after)), torch.cat((goal, goal)))  # one look-up
+        before, after = both.chunk(2)
+        kept = (~batch.get(self.terminated_key)).to(after.dtype)
+        reward = batch.get(self.reward_key) + self.gamma * kept * after - before
+        batch.set(self.reward_key, reward)
+        return batch

@@ -1,0 +1,112 @@
+import pytest
+import torch
+from tensordict import TensorDict
+
+from agrl.modules import ArchivePlanner, GeodesicReward
+
+
+def _around_a_square(**clearance):
+    """A planner over a 0.5 grid of [0, 4]^2 with the open square (1, 3)^2 unexplored."""
+    axis = torch.arange(0.0, 4.5, 0.5)
+    grid = torch.cartesian_prod(axis, axis)
+    points = grid[~((grid > 1) & (grid < 3)).all(-1)]
+    clearance = {"clearance_weight": 0.0, **clearance}
+    return ArchivePlanner(points, link_radius=0.6, spacing=1.0, **clearance)
+
+
+def test_distances_go_round_unexplored_space():
+    planner = _around_a_square()
+    starts = torch.tensor([[0.0, 2.0], [0.1, 0.1], [0.2, 4.1], [1.0, 1.0]])
+    targets = torch.tensor([[4.0, 2.0], [0.0, 0.0], [0.0, 4.0], [1.0, 1.5]])
+    distances = planner.distances(starts, targets)
+    # round the square (6 along the grid), not through it (4); within one cell: straight
+    expected = torch.tensor([6.0, 0.02**0.5, 0.05**0.5, 0.5])
+    assert torch.allclose(distances, expected, atol=1e-5)
+    # any leading shape, the same numbers
+    assert torch.allclose(
+        planner.distances(starts.view(2, 2, 2), targets.view(2, 2, 2)).flatten(), distances
+    )
+    # links through sparse cells (against unexplored space) cost more
+    costly = _around_a_square(clearance_radius=0.6, clearance_weight=5.0)
+    assert costly.distances(starts, targets)[0] > 6.0
+
+
+def test_a_pair_in_two_components_gets_the_largest_finite_distance():
+    points = torch.tensor([[0.0, 0.0], [0.5, 0.0], [1.0, 0.0], [10.0, 0.0], [10.5, 0.0]])
+    planner = ArchivePlanner(points, link_radius=0.6, spacing=1.0, clearance_weight=0.0)
+    distances = planner.distances(torch.tensor([[0.0, 0.0], [0.0, 0.0]]), points[[2, 4]])
+    assert distances.tolist() == pytest.approx([1.0, 1.0])
+
+
+def test_distances_of_mismatched_shapes_are_refused():
+    with pytest.raises(ValueError, match=r"must have one shape \[\.\.\., 2\]"):
+        _around_a_square().distances(torch.zeros(3, 2), torch.zeros(2, 2))
+
+
+def _transitions(path, goal, reward=None, terminated=None):
+    """The transitions of one episode along ``path`` [T + 1, 2] toward ``goal``."""
+    steps = len(path) - 1
+    return TensorDict(
+        {
+            "achieved_goal": path[:-1],
+            "goal_state": goal.expand(steps, 2),
+            "next": {
+                "achieved_goal": path[1:],
+                "reward": torch.zeros(steps, 1) if reward is None else reward,
+                "terminated": torch.zeros(steps, 1, dtype=torch.bool)
+                if terminated is None
+                else terminated,
+            },
+        },
+        batch_size=[steps],
+    )
+
+
+DETOUR = torch.tensor([[0.0, 2.0], [0.0, 1.0], [1.0, 0.5], [2.0, 0.5], [3.5, 1.0], [4.0, 2.0]])
+
+
+def test_shaping_telescopes_so_the_optimal_policy_is_kept():
+    planner, goal, gamma, scale = _around_a_square(), torch.tensor([4.0, 2.0]), 0.9, 2.0
+    reward = torch.rand(len(DETOUR) - 1, 1, generator=torch.Generator().manual_seed(0))
+    shaping = GeodesicReward(planner.distances, "shaping", gamma=gamma, scale=scale)
+    shaped = shaping(_transitions(DETOUR, goal, reward.clone()))["next", "reward"]
+    discounts = gamma ** torch.arange(len(reward)).float()[:, None]
+    potential = -planner.distances(DETOUR, goal.expand_as(DETOUR)) / scale
+    # sum_t gamma^t (r_t + gamma Phi_{t+1} - Phi_t) = sum_t gamma^t r_t + gamma^T Phi_T - Phi_0
+    extra = gamma ** len(reward) * potential[-1] - potential[0]
+    assert torch.allclose((discounts * shaped).sum(), (discounts * reward).sum() + extra)
+    # each step along the detour is paid for its progress, though it leads away at first
+    assert (shaped - reward > 0).all()
+
+
+def test_an_ended_episode_has_no_potential_after_its_last_step():
+    planner, goal = _around_a_square(), torch.tensor([4.0, 2.0])
+    terminated = torch.tensor([[False], [True]])
+    batch = _transitions(DETOUR[:3], goal, terminated=terminated)
+    shaped = GeodesicReward(planner.distances, "shaping", gamma=0.5, scale=1.0)(batch)
+    before = planner.distances(DETOUR[:2], goal.expand(2, 2))
+    after = planner.distances(DETOUR[1:3], goal.expand(2, 2))
+    expected = torch.stack((-0.5 * after[0] + before[0], before[1]))[:, None]
+    assert torch.allclose(shaped["next", "reward"], expected)
+
+
+def test_the_plain_geodesic_reward_is_minus_the_scaled_distance_after_the_step():
+    planner, goal = _around_a_square(), torch.tensor([4.0, 2.0])
+    geodesic = GeodesicReward(planner.distances, "reward", gamma=0.98, scale=4.0)
+    assert set(geodesic.keys) == {"goal_state", ("next", "achieved_goal"), ("next", "reward")}
+    rewarded = geodesic(_transitions(DETOUR, goal, torch.ones(len(DETOUR) - 1, 1)))
+    expected = -planner.distances(DETOUR[1:], goal.expand(len(DETOUR) - 1, 2))[:, None] / 4.0
+    assert torch.allclose(rewarded["next", "reward"], expected)
+
+
+@pytest.mark.parametrize(
+    ("mode", "gamma", "scale", "match"),
+    [
+        ("none", 0.9, 1.0, "mode='none'"),
+        ("shaping", 0.0, 1.0, "gamma"),
+        ("reward", 0.9, 0.0, "scale"),
+    ],
+)
+def test_bad_settings_are_refused(mode, gamma, scale, match):
+    with pytest.raises(ValueError, match=match):
+        GeodesicReward(_around_a_square().distances, mode, gamma=gamma, scale=scale)
