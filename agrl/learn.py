@@ -11,9 +11,10 @@ The recipe, top to bottom (every hyper-parameter is in ``agrl/conf/learn/td3.yam
 3. :func:`make_buffer` and :func:`make_collector`: TorchRL's ``Collector`` gathers one
    episode per robot per batch (uniform random actions for the first ``warmup_frames``) into
    a ``TensorDictReplayBuffer`` (TorchRL's HER buffer with ``learn.her``);
-4. after each batch, ``updates_per_step`` x frames TD3 updates on sampled transitions, their
-   rewards recomputed at the exp reward's current temperature and, with ``learn.geodesic``,
-   rewritten from the distance through explored space (:func:`make_geodesic_reward`);
+4. after each batch, ``updates_per_step`` x frames TD3 updates on sampled transitions
+   (n-step ones with ``learn.n_step``), their rewards kept current by :class:`SampledRewards`
+   and, with ``learn.geodesic``, rewritten from the distance through explored space
+   (:func:`make_geodesic_reward`);
 5. :class:`LearnEvaluation`: every ``eval_every`` env steps the deterministic policy is
    evaluated on held-out targets (:class:`~agrl.evaluate.Evaluator`; with ``env.waypoints``
    also following waypoints planned through the exploration archive), and every
@@ -60,13 +61,16 @@ from agrl.modules import (
     GoalModel,
     GoalRelabeler,
     GuidedCollectionPolicy,
+    NStepTransitions,
     TD3Update,
     load_goal_model,
     make_exploration_policy,
     make_goal_sampler,
     make_td3_actor_critic,
+    window_return,
 )
 from agrl.modules._checksum import sha256_file
+from agrl.modules.learn.n_step import STEPS_KEY
 from agrl.progress import progress_bar
 from agrl.seeding import seed_torch, stream_seed
 
@@ -224,22 +228,33 @@ def make_buffer(
     return buffer, list(dict.fromkeys([*loss_keys, *relabeler.keys, *extra_keys]))
 
 
-class RewardTemperature:
-    """The exp reward's temperature schedule: ``reward_sigma2`` times ``learn.sigma2_decay``
-    every ``learn.sigma2_decay_episodes`` training episodes (the original code's annealing;
-    a decay of 1 keeps it constant).
+class SampledRewards:
+    """The rewards of sampled transitions, kept consistent with what they are learned for.
 
-    While it anneals, the rewards of sampled transitions are recomputed with the current
-    temperature from their stored achieved goal and code (as the original rescales its
-    stored rewards), so old transitions never carry a stale reward.
+    The exp reward's temperature follows a schedule: ``reward_sigma2`` times
+    ``learn.sigma2_decay`` every ``learn.sigma2_decay_episodes`` training episodes (the
+    original code's annealing; a decay of 1 keeps it constant). While it anneals, the
+    rewards of sampled transitions are recomputed with the current temperature from their
+    stored achieved goals and code (as the original rescales its stored rewards), so old
+    transitions never carry a stale reward. On n-step transitions (``learn.n_step``) they
+    are recomputed from the achieved goals of the steps ahead whenever they may differ from
+    the stored sums: while annealing, and after hindsight relabelling (whose own reward is
+    that of one step).
+
+    Args:
+        cfg: the run's config.
+        env: the training env (its goal transform computes the rewards).
+        n_step: the n-step transitions stored, or None for one-step ones.
     """
 
-    def __init__(self, cfg: DictConfig, env: Any) -> None:
+    def __init__(self, cfg: DictConfig, env: Any, n_step: NStepTransitions | None = None) -> None:
         self.base = float(cfg.reward_sigma2)
         self.decay = float(cfg.learn.sigma2_decay)
         self.period = int(cfg.learn.sigma2_decay_episodes)
         self.episode_steps = int(env.base_env.max_steps)
         self.goal = GoalRelabeler(env).goal
+        self.n_step = n_step
+        self.recomputes = self.anneals or (n_step is not None and cfg.learn.her)
 
     @property
     def anneals(self) -> bool:
@@ -248,7 +263,9 @@ class RewardTemperature:
     @property
     def keys(self) -> list[NestedKey]:
         """What a transition must keep for its reward to be recomputed."""
-        return ["goal", ("next", "achieved_goal")] if self.anneals else []
+        if not self.recomputes:
+            return []
+        return ["goal", ("next", "achieved_goal"), *(self.n_step.keys if self.n_step else [])]
 
     def sigma2(self, frames: int) -> float:
         """The temperature after ``frames`` training env steps (whole episodes)."""
@@ -260,12 +277,18 @@ class RewardTemperature:
         return self.goal.sigma2
 
     def fresh(self, batch: TensorDictBase) -> TensorDictBase:
-        """``batch`` with its rewards recomputed at the current temperature (when annealing)."""
-        if self.anneals:
-            reward = self.goal.compute_reward(
-                batch.get(("next", "achieved_goal")), batch.get("goal")
-            )
-            batch.set(("next", "reward"), reward)
+        """``batch`` with its rewards recomputed (when they may be stale)."""
+        if not self.recomputes:
+            return batch
+        code = batch.get("goal")
+        if self.n_step is None:
+            reward = self.goal.compute_reward(batch.get(("next", "achieved_goal")), code)
+        else:
+            window = batch.get(self.n_step.window_key)
+            codes = code.unsqueeze(-2).expand(*window.shape[:-1], code.shape[-1])
+            rewards = self.goal.compute_reward(window, codes)
+            reward = window_return(rewards, batch.get(STEPS_KEY), self.n_step.gamma)
+        batch.set(("next", "reward"), reward)
         return batch
 
 
@@ -611,9 +634,11 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
     archive = _archive(cfg, run_dir)
     env = make_train_env(cfg, goal_model, archive)
     agent = make_agent(cfg, env, goal_model)
-    temperature = RewardTemperature(cfg, env)
+    n_step = NStepTransitions(learn.n_step, learn.gamma) if learn.n_step > 1 else None
+    sampled_rewards = SampledRewards(cfg, env, n_step)
     geodesic = make_geodesic_reward(cfg, archive)
-    reward_keys = temperature.keys + (geodesic.keys if geodesic is not None else [])
+    reward_keys = sampled_rewards.keys + (geodesic.keys if geodesic is not None else [])
+    reward_keys += n_step.keys if n_step is not None else []
     buffer, stored_keys = make_buffer(cfg, env, agent.update.loss.in_keys, reward_keys)
     collector, guide = make_collector(cfg, env, agent.policy, archive)
     evaluation = LearnEvaluation(cfg, goal_model, archive, run_dir, logger)
@@ -625,25 +650,26 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
     bar = progress_bar(
         total=learn.env_steps, initial=progress.frames, desc="learn", unit="step", mininterval=1.0
     )
-    temperature.update(progress.frames)
+    sampled_rewards.update(progress.frames)
     tic = time.perf_counter()
     for batch in collector:
         progress.frames += batch.numel()
-        buffer.extend(batch.select(*stored_keys).reshape(-1))
+        transitions = batch if n_step is None else n_step(batch)
+        buffer.extend(transitions.select(*stored_keys).reshape(-1))
         agent.policy[-1].step(batch.numel())
         train = {
             "train/reward": float(batch["next", "reward"].mean()),
             "train/goal_valid": float(
                 env.base_env.is_valid_goal(batch["goal_state"][:, 0]).float().mean()
             ),
-            "train/reward_sigma2": temperature.goal.sigma2,  # of this batch's episodes
+            "train/reward_sigma2": sampled_rewards.goal.sigma2,  # of this batch's episodes
         }
-        temperature.update(progress.frames)  # for the next episodes and the updates below
+        sampled_rewards.update(progress.frames)  # for the next episodes and the updates below
         if progress.frames > learn.warmup_frames:
             steps = round(learn.updates_per_step * batch.numel())
             losses = []
             for _ in range(steps):
-                sample = temperature.fresh(buffer.sample())
+                sample = sampled_rewards.fresh(buffer.sample())
                 losses.append(agent.update(geodesic(sample) if geodesic is not None else sample))
             progress.updates += steps
             train.update(_mean_losses(losses))

@@ -279,6 +279,7 @@ class LearnConfig:
     guide_fraction: float = _bounded(ge=0, le=1)
     sigma2_decay: float = _bounded(gt=0, le=1)
     sigma2_decay_episodes: int = _bounded(ge=1)
+    n_step: int = _bounded(ge=1)
     geodesic: str = _choice(GEODESIC_MODES)
     geodesic_scale: float = _bounded(gt=0)
     gamma: float = _bounded(ge=0, le=1)

@@ -1,10 +1,12 @@
 """Goal-conditioned learning: the goal transform (goals and rewards), the robot-frame goal,
-the TD3 actor-critic and update, hindsight relabelling, and the geodesic training reward."""
+the TD3 actor-critic and update, hindsight relabelling, multi-step transitions and the
+geodesic training reward."""
 
 from agrl.modules.learn.actor_critic import make_exploration_policy, make_td3_actor_critic
 from agrl.modules.learn.geodesic import GeodesicReward
 from agrl.modules.learn.goal_transform import GoalTransform
 from agrl.modules.learn.her import GoalRelabeler
+from agrl.modules.learn.n_step import NStepTransitions, window_return
 from agrl.modules.learn.robot_frame_goal import RobotFrameGoal
 from agrl.modules.learn.td3_update import TD3Update
 
@@ -12,8 +14,10 @@ __all__ = [
     "GeodesicReward",
     "GoalRelabeler",
     "GoalTransform",
+    "NStepTransitions",
     "RobotFrameGoal",
     "TD3Update",
     "make_exploration_policy",
     "make_td3_actor_critic",
+    "window_return",
 ]

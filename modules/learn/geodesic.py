@@ -13,7 +13,10 @@ uses that distance ``d(s, g)`` on the transitions a learner samples, in one of t
 - ``"reward"``: the reward replaced by ``-d(s', g) / scale``.
 
 It rewrites sampled batches rather than the env's reward, after the replay buffer has
-relabelled their goals (HER), so relabelled goals are shaped with their own distances.
+relabelled their goals (HER), so relabelled goals are shaped with their own distances. On
+n-step transitions (:class:`~agrl.modules.NStepTransitions`) the shaping is that of the k
+steps, ``gamma^k * Phi(s_{t+k}, g) - Phi(s_t, g)``, and the plain reward the discounted sum
+over the steps' achieved goals.
 """
 
 from __future__ import annotations
@@ -23,6 +26,8 @@ from collections.abc import Callable
 import torch
 from tensordict import TensorDictBase
 from tensordict.utils import NestedKey
+
+from agrl.modules.learn.n_step import STEPS_KEY, WINDOW_KEY, window_return
 
 GEODESIC_MODES = ("none", "shaping", "reward")
 
@@ -42,6 +47,8 @@ class GeodesicReward:
         goal_state_key: the goal's features (the decoded goal the reward compares with).
         reward_key: the reward rewritten.
         terminated_key: where an episode ends for good, the potential of ``s'`` is 0.
+        window_key: on n-step transitions, the achieved goals of the steps ahead (with
+            ``"steps_to_next_obs"``); transitions without it are one-step.
 
     Raises:
         ValueError: an unknown ``mode``, a non-positive ``scale`` or ``gamma`` outside (0, 1].
@@ -81,6 +88,7 @@ class GeodesicReward:
         goal_state_key: NestedKey = "goal_state",
         reward_key: NestedKey = ("next", "reward"),
         terminated_key: NestedKey = ("next", "terminated"),
+        window_key: NestedKey = WINDOW_KEY,
     ) -> None:
         if mode not in GEODESIC_MODES[1:]:
             raise ValueError(f"mode={mode!r}: expected one of {GEODESIC_MODES[1:]}")
@@ -96,6 +104,7 @@ class GeodesicReward:
         self.goal_state_key = goal_state_key
         self.reward_key = reward_key
         self.terminated_key = terminated_key
+        self.window_key = window_key
 
     @property
     def keys(self) -> list[NestedKey]:
@@ -113,14 +122,22 @@ class GeodesicReward:
     def __call__(self, batch: TensorDictBase) -> TensorDictBase:
         """``batch`` with its rewards rewritten (in place)."""
         goal = batch.get(self.goal_state_key)
-        after = batch.get(("next", self.achieved_goal_key))
+        steps = batch.get(STEPS_KEY, None)
         if self.mode == "reward":
-            batch.set(self.reward_key, self.potential(after, goal))
+            if steps is None:
+                reward = self.potential(batch.get(("next", self.achieved_goal_key)), goal)
+            else:
+                window = batch.get(self.window_key)
+                rewards = self.potential(window, goal.unsqueeze(-2).expand_as(window))
+                reward = window_return(rewards, steps, self.gamma)
+            batch.set(self.reward_key, reward)
             return batch
         before = batch.get(self.achieved_goal_key)
+        after = batch.get(("next", self.achieved_goal_key))
         both = self.potential(torch.cat((before, after)), torch.cat((goal, goal)))  # one look-up
         before, after = both.chunk(2)
+        discount = self.gamma if steps is None else self.gamma**steps
         kept = (~batch.get(self.terminated_key)).to(after.dtype)
-        reward = batch.get(self.reward_key) + self.gamma * kept * after - before
+        reward = batch.get(self.reward_key) + discount * kept * after - before
         batch.set(self.reward_key, reward)
         return batch

@@ -288,7 +288,7 @@ def test_the_exp_reward_anneals_and_sampled_rewards_follow(
     overrides = ["reward=exp", "learn.sigma2_decay=0.5", "learn.sigma2_decay_episodes=32"]
     cfg = compose_config(*open_room, *overrides, "learn.env_steps=3840", "learn.eval_every=960")
     env = make_stage_goal_env(cfg, load_goal_model(room_run / "goal_model.pt"), 4, "learn")
-    temperature = learn.RewardTemperature(cfg, env)
+    temperature = learn.SampledRewards(cfg, env)
     assert [temperature.sigma2(f) for f in (0, 959, 960, 1920, 2880)] == [100, 100, 50, 25, 12.5]
     td = env.rollout(3)
     temperature.update(1920)
@@ -343,3 +343,78 @@ def test_geodesic_rewards_need_the_envs_archive_graph(compose_config):
     cfg = compose_config("experiment=arm", "learn.geodesic=shaping")
     with pytest.raises(ValueError, match="env=arm has no env.waypoints"):
         make_geodesic_reward(cfg, archive=None)
+
+
+@pytest.mark.parametrize(
+    "anneal", [[], ["reward=exp", "learn.sigma2_decay=0.5"]], ids=["her", "her-annealed"]
+)
+def test_n_step_rewards_follow_the_relabelled_goal(
+    room_run, open_room, compose_config, tmp_path, monkeypatch, anneal
+):
+    from agrl.modules import TD3Update
+    from agrl.modules.learn.n_step import STEPS_KEY, WINDOW_KEY
+
+    sampled = []
+    update = TD3Update.__call__
+
+    def recording_update(self, batch):
+        sampled.append(
+            batch.select("goal_state", WINDOW_KEY, STEPS_KEY, ("next", "reward")).clone()
+        )
+        return update(self, batch)
+
+    monkeypatch.setattr(TD3Update, "__call__", recording_update)
+    run_dir = _copy(room_run, tmp_path)
+    settings = ["reward=distance", *anneal, "learn.n_step=4", "learn.gamma=0.9"]
+    cfg = compose_config(
+        *open_room, *settings, "learn.env_steps=2880", "learn.sigma2_decay_episodes=32"
+    )
+    result = run_learn(cfg, run_dir)
+    assert result.env_steps == 2880
+    batch = sampled[-1]
+    steps = batch[STEPS_KEY]
+    assert steps.max() == 4 and steps.min() >= 1 and (steps < 4).any()  # cut at episode ends
+    window = batch[WINDOW_KEY]
+    distance = (window - batch["goal_state"].unsqueeze(-2)).norm(dim=-1)
+    # annealed: exp(-d / sigma2) at the last updates' temperature, 100 * 0.5^3 after 96 episodes
+    per_step = torch.exp(-distance / 12.5) if anneal else -distance
+    ahead = torch.arange(4)
+    expected = ((0.9**ahead) * (ahead < steps) * per_step).sum(-1, keepdim=True)
+    assert torch.allclose(batch["next", "reward"], expected, atol=1e-4)
+
+
+def test_geodesic_shaping_of_n_step_transitions_spans_their_steps(
+    room_run, open_room, compose_config, tmp_path, monkeypatch
+):
+    from agrl.factories import make_planner
+    from agrl.modules import TD3Update
+    from agrl.modules.learn.n_step import STEPS_KEY, WINDOW_KEY
+
+    keys = ["achieved_goal", "goal_state", ("next", "achieved_goal"), WINDOW_KEY, STEPS_KEY]
+    sampled = []
+    update = TD3Update.__call__
+
+    def recording_update(self, batch):
+        sampled.append(batch.select(*keys, ("next", "reward")).clone())
+        return update(self, batch)
+
+    monkeypatch.setattr(TD3Update, "__call__", recording_update)
+    run_dir = _copy(room_run, tmp_path)
+    settings = ["reward=distance", "learn.n_step=3", "learn.gamma=0.9", "learn.geodesic=shaping"]
+    cfg = compose_config(*open_room, *settings, "learn.env_steps=2880", "learn.geodesic_scale=50")
+    run_learn(cfg, run_dir)
+    batch = sampled[-1]
+    planner = make_planner(cfg.env.waypoints, CellArchive.load(run_dir / "archive").goals)
+    goal, steps = batch["goal_state"], batch[STEPS_KEY]
+    # s_{t+k} is the window's last step
+    assert torch.equal(
+        batch[WINDOW_KEY][torch.arange(len(steps)), steps.squeeze(-1) - 1],
+        batch["next", "achieved_goal"],
+    )
+    distance = (batch[WINDOW_KEY] - goal.unsqueeze(-2)).norm(dim=-1)
+    ahead = torch.arange(3)
+    n_step = -((0.9**ahead) * (ahead < steps) * distance).sum(-1, keepdim=True)
+    before = -planner.distances(batch["achieved_goal"], goal)[:, None] / 50
+    after = -planner.distances(batch["next", "achieved_goal"], goal)[:, None] / 50
+    expected = n_step + 0.9**steps * after - before
+    assert torch.allclose(batch["next", "reward"], expected, atol=1e-4)

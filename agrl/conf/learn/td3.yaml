@@ -26,6 +26,9 @@ guide_fraction: 0.0            # share of training episodes whose behaviour foll
 sigma2_decay: 1.0              # the exp reward's reward_sigma2 is multiplied by this every ...
 sigma2_decay_episodes: 4000    # ... this many training episodes (the original: 0.85 every 4000;
                                # 1.0: constant); sampled rewards are recomputed at the current one
+n_step: 1                      # steps per TD target: sum_{j<k} gamma^j r + gamma^k Q(s_{t+k})
+                               # (not in the paper; the rewards are recomputed from the steps'
+                               # achieved goals after relabelling or annealing; 1: TD3's own)
 geodesic: none                 # sampled rewards from the distance d through explored space (the
                                # path cost over env.waypoints' archive graph; not in the paper):
                                # none | shaping: r + gamma Phi(s') - Phi(s), Phi = -d / scale
