@@ -447,6 +447,9 @@ def make_actor_critic(cfg: DictConfig, env: Any) -> tuple[TensorDictModule, Tens
         env.action_spec,
         actor_hidden=tuple(cfg.learn.actor_hidden),
         critic_hidden=tuple(cfg.learn.critic_hidden),
+        critic=cfg.learn.critic,
+        critic_embedding=cfg.learn.critic_embedding,
+        critic_layer_norm=cfg.learn.critic_layer_norm,
         goal_key=POLICY_GOAL,
         device=cfg.device,
     )

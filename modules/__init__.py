@@ -7,7 +7,8 @@ One subpackage per concept of the method, each re-exported here:
 - :mod:`agrl.modules.goals`: goal-space models (VAE, VQ-VAE, identity), their losses,
   training, saving, metrics and the training-goal samplers;
 - :mod:`agrl.modules.learn`: the goal transform and its rewards, the robot-frame goal, the
-  TD3 actor-critic and update, hindsight relabelling, multi-step transitions, the geodesic
+  TD3 actor-critic (an MLP or MRN critic) and update, hindsight relabelling, multi-step
+  transitions, the geodesic
   training reward;
 - :mod:`agrl.modules.plan`: shortest paths through the archive and waypoint following.
 """

@@ -53,6 +53,7 @@ from agrl.loggers import BACKENDS
 from agrl.modules import GOAL_SAMPLERS
 from agrl.modules.explore.selectors import SELECTORS
 from agrl.modules.goals.gaussian_mlp import ACTIVATIONS
+from agrl.modules.learn.actor_critic import CRITICS
 from agrl.modules.learn.geodesic import GEODESIC_MODES
 from agrl.modules.learn.goal_transform import REWARDS
 from agrl.modules.learn.td3_update import LOSS_FUNCTIONS
@@ -294,6 +295,9 @@ class LearnConfig:
     exploration_sigma_end: float = _bounded(ge=0)
     actor_hidden: list[int] = _bounded(items_ge=1)
     critic_hidden: list[int] = _bounded(items_ge=1)
+    critic: str = _choice(CRITICS)
+    critic_embedding: int = _bounded(ge=1)
+    critic_layer_norm: bool = MISSING
     eval_every: int = _bounded(ge=1)
     eval_targets: int = _bounded(ge=1)
     eval_seed: int = _bounded(ge=0)

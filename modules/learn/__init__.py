@@ -1,11 +1,12 @@
 """Goal-conditioned learning: the goal transform (goals and rewards), the robot-frame goal,
-the TD3 actor-critic and update, hindsight relabelling, multi-step transitions and the
-geodesic training reward."""
+the TD3 actor-critic (with the MRN critic) and update, hindsight relabelling, multi-step
+transitions and the geodesic training reward."""
 
 from agrl.modules.learn.actor_critic import make_exploration_policy, make_td3_actor_critic
 from agrl.modules.learn.geodesic import GeodesicReward
 from agrl.modules.learn.goal_transform import GoalTransform
 from agrl.modules.learn.her import GoalRelabeler
+from agrl.modules.learn.metric_residual_critic import MetricResidualCritic
 from agrl.modules.learn.n_step import NStepTransitions, window_return
 from agrl.modules.learn.robot_frame_goal import RobotFrameGoal
 from agrl.modules.learn.td3_update import TD3Update
@@ -14,6 +15,7 @@ __all__ = [
     "GeodesicReward",
     "GoalRelabeler",
     "GoalTransform",
+    "MetricResidualCritic",
     "NStepTransitions",
     "RobotFrameGoal",
     "TD3Update",

@@ -11,6 +11,10 @@ from torch import nn
 from torchrl.data import Bounded, Composite, TensorSpec
 from torchrl.modules import MLP, AdditiveGaussianModule, TanhModule, ValueOperator
 
+from agrl.modules.learn.metric_residual_critic import MetricResidualCritic
+
+CRITICS = ("mlp", "mrn")  # make_td3_actor_critic(critic=...)
+
 
 def make_td3_actor_critic(
     observation_dim: int,
@@ -19,6 +23,9 @@ def make_td3_actor_critic(
     actor_hidden: Sequence[int] = (64, 64),
     critic_hidden: Sequence[int] = (256, 256),
     *,
+    critic: str = "mlp",
+    critic_embedding: int = 16,
+    critic_layer_norm: bool = False,
     activation: type[nn.Module] = nn.ReLU,
     observation_key: NestedKey = "observation",
     goal_key: NestedKey = "goal",
@@ -29,8 +36,11 @@ def make_td3_actor_critic(
 
     - actor: ``[observation, goal] -> action``, an MLP squashed by tanh into the action
       bounds;
-    - critic: ``[observation, goal, action] -> "state_action_value"`` ``[..., 1]``; TD3Loss
-      makes the twin copies itself.
+    - critic: ``[observation, goal, action] -> "state_action_value"`` ``[..., 1]``, an MLP
+      (``critic="mlp"``, with ``critic_layer_norm`` a LayerNorm after each hidden layer,
+      which keeps the values in range at high update-to-data ratios) or the Metric Residual
+      Network (``"mrn"``, :class:`~agrl.modules.MetricResidualCritic`); TD3Loss makes the
+      twin copies itself.
 
     The MLPs concatenate their inputs themselves. For the usual ``[-1, 1]`` action box the
     tanh is the MLP's last layer, so the actor is a single module (the cheapest for
@@ -46,7 +56,10 @@ def make_td3_actor_critic(
             spec (``env.action_spec``, ``[num_envs, action_dim]``) is fine: the bounds of
             its first sub-env are used.
         actor_hidden: hidden widths of the actor.
-        critic_hidden: hidden widths of the critic.
+        critic_hidden: hidden widths of the critic (of each encoder of the MRN).
+        critic: ``"mlp"`` or ``"mrn"``.
+        critic_embedding: the MRN's embedding size.
+        critic_layer_norm: LayerNorm after each hidden layer of the MLP critic.
         activation: hidden-layer activation class of both networks.
         observation_key: key of the observation.
         goal_key: key of the goal code.
@@ -57,7 +70,8 @@ def make_td3_actor_critic(
         ``(actor, critic)``.
 
     Raises:
-        ValueError: an action spec that is not bounded.
+        ValueError: an action spec that is not bounded, an unknown ``critic``, or
+            ``critic_layer_norm`` with the MRN.
 
     Example:
         >>> import torch
@@ -86,17 +100,33 @@ def make_td3_actor_critic(
             TensorDictModule(actor_mlp, [observation_key, goal_key], [pre_tanh_key]),
             TanhModule([pre_tanh_key], [action_key], spec=_on(action_spec, device)),
         )
-    critic = ValueOperator(
-        MLP(
+    if critic not in CRITICS:
+        raise ValueError(f"critic={critic!r}: expected one of {CRITICS}")
+    if critic == "mrn":
+        if critic_layer_norm:
+            raise ValueError("critic_layer_norm applies to the MLP critic, not to critic='mrn'")
+        network = MetricResidualCritic(
+            observation_dim,
+            goal_dim,
+            action_dim,
+            tuple(critic_hidden),
+            critic_embedding,
+            activation=activation,
+            device=device,
+        )
+    else:
+        norms = [{"normalized_shape": width} for width in critic_hidden]
+        network = MLP(
             in_features=observation_dim + goal_dim + action_dim,
             out_features=1,
             num_cells=list(critic_hidden),
             activation_class=activation,
+            norm_class=nn.LayerNorm if critic_layer_norm else None,
+            norm_kwargs=norms if critic_layer_norm else None,
             device=device,
-        ),
-        in_keys=[observation_key, goal_key, action_key],
-    )
-    return actor, critic
+        )
+    critic_module = ValueOperator(network, in_keys=[observation_key, goal_key, action_key])
+    return actor, critic_module
 
 
 def make_exploration_policy(

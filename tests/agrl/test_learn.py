@@ -418,3 +418,27 @@ def test_geodesic_shaping_of_n_step_transitions_spans_their_steps(
     after = -planner.distances(batch["next", "achieved_goal"], goal)[:, None] / 50
     expected = n_step + 0.9**steps * after - before
     assert torch.allclose(batch["next", "reward"], expected, atol=1e-4)
+
+
+@pytest.mark.parametrize(
+    ("setting", "module"),
+    [("learn.critic=mrn", "MetricResidualCritic"), ("learn.critic_layer_norm=true", "LayerNorm")],
+)
+def test_learning_with_the_other_critics_runs_and_resumes(
+    room_run, open_room, compose_config, tmp_path, kill_after_first_checkpoint, setting, module
+):
+    from agrl import learn
+
+    run_dir = _copy(room_run, tmp_path)
+    budget = ["learn.env_steps=2880", "learn.checkpoint_every=1920", "learn.eval_every=2880"]
+    cfg = compose_config(*open_room, setting, *budget)
+    archive = CellArchive.load(run_dir / "archive")
+    env = learn.make_train_env(cfg, load_goal_model(run_dir / "goal_model.pt"), archive)
+    _, critic = learn.make_actor_critic(cfg, env)
+    assert module in {type(m).__name__ for m in critic.modules()}
+    revive = kill_after_first_checkpoint()
+    with pytest.raises(KeyboardInterrupt):
+        run_learn(cfg, run_dir)
+    revive()
+    cfg.resume = True
+    assert run_learn(cfg, run_dir).env_steps == 2880

@@ -47,6 +47,12 @@ exploration_sigma: 0.3         # std of the Gaussian exploration noise at the st
 exploration_sigma_end: 0.1     # ... annealed linearly to this over the budget
 actor_hidden: [64, 64]         # the original's actor
 critic_hidden: [256, 256]      # the original's twin critics
+critic: mlp                    # mlp (the original's) | mrn: the Metric Residual Network, Q = b -
+                               # a quasimetric between embeddings of (s, a) and g (Liu et al.,
+                               # AAAI 2023; not in the paper)
+critic_embedding: 16           # ... its embedding size
+critic_layer_norm: false       # LayerNorm after each hidden layer of the MLP critics (for high
+                               # updates_per_step; not in the paper)
 eval_every: 200000             # env steps between evaluations on the held-out targets
 eval_targets: 200              # held-out targets from env.sample_valid_goals (never the archive)
 eval_seed: 20240101            # their fixed seed: every run evaluates on the same targets
