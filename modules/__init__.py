@@ -8,8 +8,7 @@ One subpackage per concept of the method, each re-exported here:
   training, saving, metrics and the training-goal samplers;
 - :mod:`agrl.modules.learn`: the goal transform and its rewards, the robot-frame goal, the
   TD3 actor-critic (an MLP or MRN critic) and update, hindsight relabelling, multi-step
-  transitions, the geodesic
-  training reward;
+  transitions, the geodesic training reward;
 - :mod:`agrl.modules.plan`: shortest paths through the archive and waypoint following.
 """
 
