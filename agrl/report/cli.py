@@ -80,7 +80,10 @@ def _cell(value: float | None) -> str | float:
 
 
 def run_report(
-    paths: Sequence[str | Path], out_dir: str | Path, group_by: Sequence[str] | None = None
+    paths: Sequence[str | Path],
+    out_dir: str | Path,
+    group_by: Sequence[str] | None = None,
+    at_steps: int | None = None,
 ) -> Report:
     """Reads the run directories in or under ``paths`` and writes the report to ``out_dir``.
 
@@ -91,6 +94,8 @@ def run_report(
         out_dir: the report folder (created).
         group_by: config keys that define a configuration; default: every key that differs
             between the runs, except :data:`IGNORED_KEYS`.
+        at_steps: every run as it stood after this many env steps (its evaluations up to
+            then), e.g. runs of a longer budget beside shorter ones; ``None``: whole runs.
 
     Returns:
         what was read, computed and written.
@@ -111,7 +116,7 @@ def run_report(
             warnings.warn(f"skipping {run_dir}: no {METRICS_FILE}", stacklevel=2)
             skipped.append(run_dir)
             continue
-        runs.append(read_run(run_dir))
+        runs.append(read_run(run_dir, at_steps))
     if not runs:
         raise ReportError(f"no run with {METRICS_FILE} in " + ", ".join(map(str, paths)))
     configurations = group_runs(runs, group_by)
@@ -259,7 +264,8 @@ def run_report(
 
 
 def main_report(argv: list[str]) -> int:
-    """``agrl report RUNS_DIR... [--out DIR] [--group-by KEY ...]``; returns the exit status."""
+    """``agrl report RUNS_DIR... [--out DIR] [--at-steps N] [--group-by KEY ...]``; returns the
+    exit status."""
     parser = argparse.ArgumentParser(
         prog="agrl report",
         description="Learning curves, final-performance tables and tests over run directories.",
@@ -279,6 +285,13 @@ def main_report(argv: list[str]) -> int:
         help="report folder (default: report/ beside the first RUNS_DIR)",
     )
     parser.add_argument(
+        "--at-steps",
+        type=int,
+        default=None,
+        metavar="N",
+        help="each run as it stood after N env steps: its evaluations up to N, the last final",
+    )
+    parser.add_argument(
         "--group-by",
         nargs="+",
         default=None,
@@ -293,7 +306,7 @@ def main_report(argv: list[str]) -> int:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
-            report = run_report(args.runs, out_dir, args.group_by)
+            report = run_report(args.runs, out_dir, args.group_by, args.at_steps)
         except ReportError as error:
             print(f"agrl report: error: {error}", file=sys.stderr)
             return BAD_INPUT

@@ -222,15 +222,29 @@ def _read_exploration(run_dir: Path) -> dict[str, float]:
     return {k: v for k, v in values.items() if math.isfinite(v)}
 
 
-def read_run(run_dir: str | Path) -> Run:
+def read_run(run_dir: str | Path, at_steps: int | None = None) -> Run:
     """Reads one run directory (which must hold ``metrics.csv``).
 
+    Args:
+        run_dir: the run directory.
+        at_steps: read the run as it stood after this many env steps (its evaluations up
+            to then; the last of them its final values), to compare runs of different
+            budgets at a common one. ``None``: the whole run.
+
     Raises:
-        ReportError: a file of the run is unreadable or the run has no metrics.
+        ReportError: a file of the run is unreadable, the run has no metrics, or none at or
+            before ``at_steps``.
     """
     run_dir = Path(run_dir)
     config = _read_config(run_dir)
     steps, columns = _read_metrics(run_dir / METRICS_FILE)
+    if at_steps is not None:
+        kept = steps <= at_steps
+        if not kept.any():
+            raise ReportError(
+                f"{run_dir / METRICS_FILE}: no evaluation at or before {at_steps} env steps"
+            )
+        steps, columns = steps[kept], {metric: v[kept] for metric, v in columns.items()}
     curves = {}
     final: dict[str, float] = {}
     env_steps: float = steps[-1]
@@ -240,8 +254,10 @@ def read_run(run_dir: str | Path) -> Run:
         if keep.any():
             final[metric] = float(values[keep][-1])
     eval_json = run_dir / "eval.json"
-    if eval_json.is_file():
-        data = _read_json(eval_json)
+    data = _read_json(eval_json) if eval_json.is_file() else {}
+    if at_steps is not None and data.get("env_steps") != env_steps:
+        data = {}  # the run went on past at_steps: its final values are the metrics' rows
+    if data:
         for metric, (_, keys) in METRIC_SOURCES.items():
             value = data
             for key in keys:

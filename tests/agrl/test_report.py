@@ -444,3 +444,27 @@ def test_waypoint_success_curves_come_from_metrics_csv(tmp_path):
     curve = report.curves[("all runs", "waypoints_success")]
     assert list(curve.median) == [0.1, 0.6, 0.95]
     assert stats(report, "all runs", "waypoints_success").median == 0.95
+
+
+def test_runs_of_different_budgets_compare_at_a_common_one(tmp_path, capsys):
+    # seed 0 ran to 4000 steps, seeds 1 and 2 to 2000: all are read as they stood at 2000
+    long = {"steps": (0, 1000, 2000, 3000, 4000), "success": (0.0, 0.2, 0.4, 0.6, 0.9)}
+    long.update(sse=(9.0, 7.0, 5.0, 3.0, 1.0), distance=(90.0, 70.0, 50.0, 30.0, 10.0))
+    write_run(tmp_path / "runs" / "s0", 0, eval_json={"success": 0.9, "sum_sq_error": 1.0}, **long)
+    for seed, success in ((1, 0.3), (2, 0.5)):
+        final = {"success": success, "sum_sq_error": 5.0}
+        write_run(
+            tmp_path / "runs" / f"s{seed}", seed, success=(0.0, 0.1, success), eval_json=final
+        )
+    report = run_report([tmp_path / "runs"], tmp_path / "at", ["reward"], at_steps=2000)
+    (configuration,) = report.configurations
+    assert sorted(run.final["success"] for run in configuration.runs) == [0.3, 0.4, 0.5]
+    assert all(run.env_steps == 2000 for run in configuration.runs)
+    assert all(run.curves["success"][0].max() == 2000 for run in configuration.runs)
+    whole = run_report([tmp_path / "runs"], tmp_path / "whole", ["reward"])
+    assert sorted(run.final["success"] for run in whole.configurations[0].runs) == [0.3, 0.5, 0.9]
+    # from the command line; a budget no run has evaluated by is refused in one line
+    out = tmp_path / "cli"
+    assert main(["report", str(tmp_path / "runs"), "--out", str(out), "--at-steps", "2000"]) == 0
+    assert main(["report", str(tmp_path / "runs"), "--at-steps", "-1"]) == BAD_INPUT
+    assert "no evaluation at or before -1 env steps" in capsys.readouterr().err
