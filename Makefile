@@ -35,9 +35,9 @@ test-launchers: $(LAUNCHERS_STAMP)
 run: $(STAMP)
 	$(VENV)/bin/agrl run experiment=dots_distill
 
-# The CPU benchmarks; bench/launchers.py needs the extras (make test-launchers installs them)
-# and bench/gpu.py a CUDA device: run those by hand.
-CPU_BENCHES := $(filter-out bench/launchers.py bench/gpu.py,$(wildcard bench/*.py))
+# The CPU benchmarks; bench/launchers.py needs the extras (make test-launchers installs them),
+# bench/gpu.py a CUDA device and bench/levers.py 20 minutes of training: run those by hand.
+CPU_BENCHES := $(filter-out bench/launchers.py bench/gpu.py bench/levers.py,$(wildcard bench/*.py))
 
 bench: $(STAMP)
 	for f in $(CPU_BENCHES); do echo "== $$f"; $(PY) $$f || exit 1; done
