@@ -63,6 +63,7 @@ class Report:
         exploration: exploration summaries (empty when no run has exploration outputs).
         skipped: run directories left out (no ``metrics.csv``).
         files: every file written.
+        at_steps: the env steps the runs were read at (``None``: whole runs).
     """
 
     out_dir: Path
@@ -73,6 +74,7 @@ class Report:
     exploration: tuple[ExplorationStats, ...]
     skipped: tuple[Path, ...]
     files: tuple[Path, ...] = ()
+    at_steps: int | None = None
 
 
 def _cell(value: float | None) -> str | float:
@@ -257,7 +259,14 @@ def run_report(
         )
     )
     report = Report(
-        out_dir, tuple(configurations), curves, final, tests, exploration, tuple(skipped)
+        out_dir,
+        tuple(configurations),
+        curves,
+        final,
+        tests,
+        exploration,
+        tuple(skipped),
+        at_steps=at_steps,
     )
     files.append(write_text(out_dir / "report.md", report_markdown(report, figures, len(runs))))
     return dataclasses.replace(report, files=tuple(files))

@@ -112,7 +112,12 @@ def report_markdown(report: Report, figures: dict[str, dict[str, str]], n_runs: 
     if report.skipped:
         out += ["Skipped (no metrics.csv): " + ", ".join(f"`{p}`" for p in report.skipped), ""]
     out += ["## Learning curves", "", "![learning curves](learning_curves.png)", ""]
-    out += ["## Final performance", "", "From `eval.json` (else the last `metrics.csv` row).", ""]
+    source = (
+        "From `eval.json` (else the last `metrics.csv` row)."
+        if report.at_steps is None
+        else f"Each run as it stood at {report.at_steps} env steps: its last evaluation by then."
+    )
+    out += ["## Final performance", "", source, ""]
     for metric in dict.fromkeys(s.metric for s in report.final):
         rows = [s for s in report.final if s.metric == metric]
         out += [

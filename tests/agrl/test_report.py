@@ -466,5 +466,6 @@ def test_runs_of_different_budgets_compare_at_a_common_one(tmp_path, capsys):
     # from the command line; a budget no run has evaluated by is refused in one line
     out = tmp_path / "cli"
     assert main(["report", str(tmp_path / "runs"), "--out", str(out), "--at-steps", "2000"]) == 0
+    assert "as it stood at 2000 env steps" in (out / "report.md").read_text()
     assert main(["report", str(tmp_path / "runs"), "--at-steps", "-1"]) == BAD_INPUT
     assert "no evaluation at or before -1 env steps" in capsys.readouterr().err
