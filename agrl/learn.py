@@ -135,18 +135,25 @@ def _archive(cfg: DictConfig, run_dir: Path) -> CellArchive | None:
     return CellArchive.load(run_dir / ARCHIVE_DIR)
 
 
+def _archive_graph_settings(cfg: DictConfig, setting: str) -> DictConfig:
+    """The env's waypoint settings (``env.waypoints``: the archive graph's links and costs),
+    which ``learn.<setting>`` plans or measures with, whether or not evaluation uses them."""
+    options = cfg.env.get("waypoints")
+    if options is None:
+        raise ValueError(
+            f"learn.{setting}={cfg.learn[setting]} uses the archive graph of the env's waypoint "
+            f"settings, but env={cfg.env.name} has no env.waypoints"
+        )
+    return options
+
+
 def _guide(
     cfg: DictConfig, env: Any, policy: Any, archive: CellArchive | None
 ) -> GuidedCollectionPolicy | None:
     """The planner-guided collection policy of ``learn.guide_fraction`` (None when 0)."""
     if cfg.learn.guide_fraction == 0:
         return None
-    options = cfg.env.get("waypoints")
-    if options is None:
-        raise ValueError(
-            f"learn.guide_fraction={cfg.learn.guide_fraction} plans with the env's waypoint "
-            f"settings, but env={cfg.env.name} has no env.waypoints"
-        )
+    options = _archive_graph_settings(cfg, "guide_fraction")
     env.append_transform(InitTracker())  # marks the episode starts the guide plans at
     return GuidedCollectionPolicy(
         policy,
@@ -299,13 +306,7 @@ def make_geodesic_reward(cfg: DictConfig, archive: CellArchive | None) -> Geodes
     learn = cfg.learn
     if learn.geodesic == "none":
         return None
-    options = cfg.env.get("waypoints")
-    if options is None:
-        raise ValueError(
-            f"learn.geodesic={learn.geodesic} measures distances over the archive graph of the "
-            f"env's waypoint settings, but env={cfg.env.name} has no env.waypoints"
-        )
-    planner = make_planner(options, archive.goals)
+    planner = make_planner(_archive_graph_settings(cfg, "geodesic"), archive.goals)
     return GeodesicReward(
         planner.distances, learn.geodesic, gamma=learn.gamma, scale=learn.geodesic_scale
     )
