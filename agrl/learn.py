@@ -121,9 +121,9 @@ class Progress:
 def _archive(cfg: DictConfig, run_dir: Path) -> CellArchive | None:
     """The exploration archive, when training starts or goals, guided episodes or evaluation
     waypoints need it."""
-    if cfg.learn.start not in ("fixed", "archive"):
-        raise ValueError(f"learn.start={cfg.learn.start!r}: expected 'fixed' or 'archive'")
     learn = cfg.learn
+    if learn.start not in ("fixed", "archive"):
+        raise ValueError(f"learn.start={learn.start!r}: expected 'fixed' or 'archive'")
     needed = (
         learn.start == "archive"
         or learn.goals != "prior"
