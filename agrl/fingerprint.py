@@ -85,6 +85,9 @@ def code_files(module: str) -> dict[str, Path]:
         seen.add(name)
         for file_name, path in _module_files(name).items():
             if path in files:
+                # A file reached both as a module and inside a package (agrl.modules.x.y):
+                # one name for it whichever way the walk came first (the order of a set).
+                files[path] = min(files[path], file_name)
                 continue
             files[path] = file_name
             if path.suffix == ".py":

@@ -153,3 +153,20 @@ def test_edited_code_and_maps_invalidate_exactly_the_stages_that_depend_on_them(
     again = Pipeline(cfg, tmp_path / "other_run").run(["explore"])[0]
     assert again.status == "ran"  # not served from the cache with the old map's archive
     assert again.result["cells"] != first[0].result["cells"]
+
+
+@pytest.mark.parametrize("module", ["agrl.explore", "agrl.learn", "agrl.distill"])
+def test_a_stages_code_files_do_not_depend_on_the_order_imports_are_walked(monkeypatch, module):
+    # The walk takes each file's imports from a set, whose order changes with the process's
+    # hash seed: a file reached both as a module and inside a package must keep one name.
+    from agrl import fingerprint
+
+    walked = fingerprint._imported
+
+    def in_order(reverse):
+        monkeypatch.setattr(
+            fingerprint, "_imported", lambda *a: sorted(walked(*a), reverse=reverse)
+        )
+        return fingerprint.code_files(module)
+
+    assert in_order(False) == in_order(True)
