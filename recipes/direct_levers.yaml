@@ -23,6 +23,6 @@ hydra:
     dir: ${hydra.runtime.cwd}/multirun/${recipe}
     subdir: ${label}/seed${seed}
   sweeper:
-    params:
-      +configuration: lever_none,lever_geodesic_shaping,lever_geodesic_reward,lever_n_step,lever_mrn,lever_layer_norm_utd,lever_large_actor
+    params:  # seed first: seed 0 of every lever comes first, a screening before the rest
       seed: range(0,3)
+      +configuration: lever_none,lever_geodesic_shaping,lever_geodesic_reward,lever_n_step,lever_mrn,lever_layer_norm_utd,lever_large_actor
