@@ -65,6 +65,14 @@ def _reached(configuration: Configuration) -> str:
     return str(min(steps)) if min(steps) == max(steps) else f"{min(steps)}–{max(steps)}"
 
 
+def _minutes(configuration: Configuration) -> str:
+    minutes = [run.seconds / 60 for run in configuration.runs if run.seconds is not None]
+    if not minutes:
+        return "–"
+    low, high = min(minutes), max(minutes)
+    return f"{low:.1f}" if round(low, 1) == round(high, 1) else f"{low:.1f}–{high:.1f}"
+
+
 def report_markdown(report: Report, figures: dict[str, dict[str, str]], n_runs: int) -> str:
     """The text of ``report.md``.
 
@@ -94,6 +102,7 @@ def report_markdown(report: Report, figures: dict[str, dict[str, str]], n_runs: 
                 "explore.env_steps",
                 "learn.env_steps",
                 "final eval env_steps",
+                "learn minutes",
             ),
             (
                 (
@@ -103,6 +112,7 @@ def report_markdown(report: Report, figures: dict[str, dict[str, str]], n_runs: 
                     _budget(c, "explore.env_steps"),
                     _budget(c, "learn.env_steps"),
                     _reached(c),
+                    _minutes(c),
                 )
                 for c in configurations
             ),

@@ -81,6 +81,8 @@ class Run:
         final: the final value of each metric of :data:`METRIC_SOURCES` (``eval.json``, else the
             last ``metrics.csv`` row holding it); absent when the run has none.
         env_steps: env steps of the final evaluation (``None`` when unknown).
+        seconds: the learning stage's wall-clock seconds at its final evaluation (the
+            ``seconds`` column of ``metrics.csv``; ``None`` when the file has none).
         exploration: final ``coverage`` and ``cells`` of ``coverage.csv`` and the numbers
             of ``discover.json``, when present.
     """
@@ -91,6 +93,7 @@ class Run:
     curves: dict[str, tuple[np.ndarray, np.ndarray]]
     final: dict[str, float]
     env_steps: int | None
+    seconds: float | None
     exploration: dict[str, float]
 
 
@@ -191,18 +194,19 @@ def _rows(path: Path) -> list[dict[str, str]]:
         raise ReportError(f"{path}: unreadable ({error})") from error
 
 
-def _read_metrics(path: Path) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+def _read_metrics(path: Path) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
     rows = _rows(path)
     if not rows:
         raise ReportError(f"{path}: no evaluation rows (the run has no metrics)")
     if "env_steps" not in rows[0]:
         raise ReportError(f"{path}: no 'env_steps' column, not an agrl metrics.csv")
     steps = np.array([_float(r["env_steps"], path, "env_steps") for r in rows])
+    seconds = np.array([_float(r.get("seconds"), path, "seconds") for r in rows])
     columns = {
         metric: np.array([_float(r.get(column), path, column) for r in rows])
         for metric, (column, _) in METRIC_SOURCES.items()
     }
-    return steps, columns
+    return steps, seconds, columns
 
 
 def _read_exploration(run_dir: Path) -> dict[str, float]:
@@ -237,14 +241,15 @@ def read_run(run_dir: str | Path, at_steps: int | None = None) -> Run:
     """
     run_dir = Path(run_dir)
     config = _read_config(run_dir)
-    steps, columns = _read_metrics(run_dir / METRICS_FILE)
+    steps, seconds, columns = _read_metrics(run_dir / METRICS_FILE)
     if at_steps is not None:
         kept = steps <= at_steps
         if not kept.any():
             raise ReportError(
                 f"{run_dir / METRICS_FILE}: no evaluation at or before {at_steps} env steps"
             )
-        steps, columns = steps[kept], {metric: v[kept] for metric, v in columns.items()}
+        steps, seconds = steps[kept], seconds[kept]
+        columns = {metric: v[kept] for metric, v in columns.items()}
     curves = {}
     final: dict[str, float] = {}
     env_steps: float = steps[-1]
@@ -276,6 +281,7 @@ def read_run(run_dir: str | Path, at_steps: int | None = None) -> Run:
         curves=curves,
         final=final,
         env_steps=int(env_steps) if math.isfinite(env_steps) else None,
+        seconds=float(seconds[-1]) if math.isfinite(seconds[-1]) else None,
         exploration=_read_exploration(run_dir),
     )
 

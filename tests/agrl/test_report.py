@@ -52,6 +52,7 @@ def write_run(
     distance=(90.0, 50.0, 20.0),
     eval_json=None,
     exploration=True,
+    seconds=None,
 ):
     """A run directory with the contract files; ``eval_json`` overrides the final row."""
     run_dir.mkdir(parents=True)
@@ -75,6 +76,8 @@ def write_run(
         for i, step in enumerate(steps):
             row = {"env_steps": step, "eval/success": success[i], "eval/sum_sq_error": sse[i]}
             row["eval/final_distance_median"] = distance[i]
+            if seconds is not None:
+                row["seconds"] = seconds[i]
             writer.writerow([row.get(key, "") for key in HEADER])
     if eval_json is not None:
         data = {"final_distance_mean": 0.0, "n_targets": 200, "env_steps": steps[-1]}
@@ -450,19 +453,27 @@ def test_runs_of_different_budgets_compare_at_a_common_one(tmp_path, capsys):
     # seed 0 ran to 4000 steps, seeds 1 and 2 to 2000: all are read as they stood at 2000
     long = {"steps": (0, 1000, 2000, 3000, 4000), "success": (0.0, 0.2, 0.4, 0.6, 0.9)}
     long.update(sse=(9.0, 7.0, 5.0, 3.0, 1.0), distance=(90.0, 70.0, 50.0, 30.0, 10.0))
+    long.update(seconds=(0.0, 60.0, 120.0, 180.0, 240.0))
     write_run(tmp_path / "runs" / "s0", 0, eval_json={"success": 0.9, "sum_sq_error": 1.0}, **long)
     for seed, success in ((1, 0.3), (2, 0.5)):
         final = {"success": success, "sum_sq_error": 5.0}
         write_run(
-            tmp_path / "runs" / f"s{seed}", seed, success=(0.0, 0.1, success), eval_json=final
+            tmp_path / "runs" / f"s{seed}",
+            seed,
+            success=(0.0, 0.1, success),
+            eval_json=final,
+            seconds=(0.0, 90.0, 180.0),
         )
     report = run_report([tmp_path / "runs"], tmp_path / "at", ["reward"], at_steps=2000)
     (configuration,) = report.configurations
     assert sorted(run.final["success"] for run in configuration.runs) == [0.3, 0.4, 0.5]
     assert all(run.env_steps == 2000 for run in configuration.runs)
     assert all(run.curves["success"][0].max() == 2000 for run in configuration.runs)
+    assert sorted(run.seconds for run in configuration.runs) == [120.0, 180.0, 180.0]
+    assert "| 2000 | 2.0–3.0 |" in (tmp_path / "at" / "report.md").read_text()  # learn minutes
     whole = run_report([tmp_path / "runs"], tmp_path / "whole", ["reward"])
     assert sorted(run.final["success"] for run in whole.configurations[0].runs) == [0.3, 0.5, 0.9]
+    assert "| 2000–4000 | 3.0–4.0 |" in (tmp_path / "whole" / "report.md").read_text()
     # from the command line; a budget no run has evaluated by is refused in one line
     out = tmp_path / "cli"
     assert main(["report", str(tmp_path / "runs"), "--out", str(out), "--at-steps", "2000"]) == 0
