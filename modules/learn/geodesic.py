@@ -108,10 +108,11 @@ class GeodesicReward:
 
     @property
     def keys(self) -> list[NestedKey]:
-        """The entries of a transition it reads (a replay buffer must store them)."""
-        keys = [self.goal_state_key, ("next", self.achieved_goal_key), self.reward_key]
+        """The entries of a transition it reads (a replay buffer must store them); the plain
+        reward replaces the transition's reward without reading it."""
+        keys = [self.goal_state_key, ("next", self.achieved_goal_key)]
         if self.mode == "shaping":
-            keys += [self.achieved_goal_key, self.terminated_key]
+            keys += [self.achieved_goal_key, self.terminated_key, self.reward_key]
         return keys
 
     def potential(self, achieved_goal: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:

@@ -93,7 +93,7 @@ def test_an_ended_episode_has_no_potential_after_its_last_step():
 def test_the_plain_geodesic_reward_is_minus_the_scaled_distance_after_the_step():
     planner, goal = _around_a_square(), torch.tensor([4.0, 2.0])
     geodesic = GeodesicReward(planner.distances, "reward", gamma=0.98, scale=4.0)
-    assert set(geodesic.keys) == {"goal_state", ("next", "achieved_goal"), ("next", "reward")}
+    assert set(geodesic.keys) == {"goal_state", ("next", "achieved_goal")}  # reward: written
     rewarded = geodesic(_transitions(DETOUR, goal, torch.ones(len(DETOUR) - 1, 1)))
     expected = -planner.distances(DETOUR[1:], goal.expand(len(DETOUR) - 1, 2))[:, None] / 4.0
     assert torch.allclose(rewarded["next", "reward"], expected)
