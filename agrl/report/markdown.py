@@ -102,7 +102,7 @@ def report_markdown(report: Report, figures: dict[str, dict[str, str]], n_runs: 
                 "explore.env_steps",
                 "learn.env_steps",
                 "final eval env_steps",
-                "learn minutes",
+                "training minutes",
             ),
             (
                 (

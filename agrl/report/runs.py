@@ -81,8 +81,9 @@ class Run:
         final: the final value of each metric of :data:`METRIC_SOURCES` (``eval.json``, else the
             last ``metrics.csv`` row holding it); absent when the run has none.
         env_steps: env steps of the final evaluation (``None`` when unknown).
-        seconds: the learning stage's wall-clock seconds at its final evaluation (the
-            ``seconds`` column of ``metrics.csv``; ``None`` when the file has none).
+        seconds: the seconds its training loop had run (collection, replay, updates; not the
+            evaluations) at its final evaluation: the ``seconds`` column of ``metrics.csv``
+            (``None`` when the file has none).
         exploration: final ``coverage`` and ``cells`` of ``coverage.csv`` and the numbers
             of ``discover.json``, when present.
     """

@@ -470,7 +470,7 @@ def test_runs_of_different_budgets_compare_at_a_common_one(tmp_path, capsys):
     assert all(run.env_steps == 2000 for run in configuration.runs)
     assert all(run.curves["success"][0].max() == 2000 for run in configuration.runs)
     assert sorted(run.seconds for run in configuration.runs) == [120.0, 180.0, 180.0]
-    assert "| 2000 | 2.0–3.0 |" in (tmp_path / "at" / "report.md").read_text()  # learn minutes
+    assert "| 2000 | 2.0–3.0 |" in (tmp_path / "at" / "report.md").read_text()  # training minutes
     whole = run_report([tmp_path / "runs"], tmp_path / "whole", ["reward"])
     assert sorted(run.final["success"] for run in whole.configurations[0].runs) == [0.3, 0.5, 0.9]
     assert "| 2000–4000 | 3.0–4.0 |" in (tmp_path / "whole" / "report.md").read_text()
