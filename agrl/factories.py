@@ -112,6 +112,7 @@ def make_goal_env(
         cfg.reward,
         seed=goal_seed,
         sigma2=cfg.reward_sigma2,
+        threshold=cfg.learn.success_threshold,
         sampler=sampler,
     )
     transforms = [goals, *([waypoints] if waypoints is not None else []), _policy_goal(goal_model)]

@@ -4,6 +4,7 @@ defaults:
   - reward: mse                # mse: -||s - mu_s(z)||^2 (paper eq. 7) | log: log q(s|z) (eq. 6)
                                # | distance: -||s - mu_s(z)|| (the original code's on the arm)
                                # | exp: exp(-||s - mu_s(z)|| / reward_sigma2) (the original code's)
+                               # | sparse: -1 until within learn.success_threshold, then 0 (HER's)
   - env: diffdrive_dots        # diffdrive_dots | diffdrive_maze | diffdrive_alley | arm_capsule
                                # (the arm's default reward is exp: agrl/conf/env/arm_capsule.yaml)
   - explore: go_explore        # go_explore | random_walk | uniform

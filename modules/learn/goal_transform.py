@@ -22,7 +22,7 @@ from agrl.modules.goals.base import GoalModel
 from agrl.modules.goals.samplers import GoalSampler, PriorGoals
 
 #: Reward names accepted by :class:`GoalTransform`.
-REWARDS = ("mse", "log", "exp", "distance")
+REWARDS = ("mse", "log", "exp", "distance", "sparse")
 
 
 class GoalTransform(Transform):
@@ -59,7 +59,11 @@ class GoalTransform(Transform):
     - ``"exp"``: ``exp(-||achieved_goal - mu_s(z)|| / sigma2)`` in goal-feature units (the
       original code's bounded form; :attr:`sigma2` can be changed between episodes);
     - ``"distance"``: ``-||achieved_goal - mu_s(z)||`` in goal-feature units (the original
-      code's reward on the arm: the joint-space distance).
+      code's reward on the arm: the joint-space distance);
+    - ``"sparse"``: ``-1`` until ``||achieved_goal - mu_s(z)|| <= threshold``, then ``0``
+      (the reward of hindsight experience replay, Andrychowicz et al., NeurIPS 2017; not in
+      the paper). Its values learn the number of steps to the goal, which goes around an
+      obstacle, where a reward of the straight-line distance pulls against it.
 
     The goals come from the transform's own ``torch.Generator`` (CPU; goal models draw on it
     and move the codes to their device). Its state is part of the transform's
@@ -69,10 +73,12 @@ class GoalTransform(Transform):
     Args:
         goal_model: a fitted :class:`~agrl.modules.GoalModel` whose ``goal_dim`` matches the
             env's ``"achieved_goal"``; it becomes a submodule (moves with the env).
-        reward: ``"mse"``, ``"log"``, ``"exp"`` or ``"distance"``.
+        reward: ``"mse"``, ``"log"``, ``"exp"``, ``"distance"`` or ``"sparse"``.
         seed: seed of the goal generator; ``None`` draws one from torch's global generator,
             so ``torch.manual_seed`` alone makes a run reproducible.
         sigma2: temperature of the ``"exp"`` reward, goal-feature units.
+        threshold: distance at which the ``"sparse"`` reward counts the goal as reached,
+            goal-feature units.
         sampler: where training goals come from (a
             :class:`~agrl.modules.GoalSampler` of ``goal_model``); ``None``: its prior.
         achieved_goal_key: key of the goal features written by the env.
@@ -81,9 +87,9 @@ class GoalTransform(Transform):
         reward_key: key of the reward.
 
     Raises:
-        ValueError: unknown ``reward``, non-positive ``sigma2``, or (when the env's specs are
-            built or at reset) a ``goal_dim`` that does not match the env's
-            ``"achieved_goal"``.
+        ValueError: unknown ``reward``, non-positive ``sigma2`` or ``threshold``, or (when
+            the env's specs are built or at reset) a ``goal_dim`` that does not match the
+            env's ``"achieved_goal"``.
 
     Example:
         >>> import torch
@@ -106,6 +112,7 @@ class GoalTransform(Transform):
         *,
         seed: int | None = None,
         sigma2: float = 100.0,
+        threshold: float = 10.0,
         sampler: GoalSampler | None = None,
         achieved_goal_key: NestedKey = "achieved_goal",
         goal_key: NestedKey = "goal",
@@ -116,12 +123,15 @@ class GoalTransform(Transform):
             raise ValueError(f"unknown reward {reward!r}: expected one of {REWARDS}")
         if not sigma2 > 0:
             raise ValueError(f"sigma2 must be positive, got {sigma2!r}")
+        if not threshold > 0:
+            raise ValueError(f"threshold must be positive, got {threshold!r}")
         super().__init__(
             in_keys=[achieved_goal_key], out_keys=[goal_key, goal_state_key, reward_key]
         )
         self.goal_model = goal_model
         self.reward = reward
         self.sigma2 = float(sigma2)
+        self.threshold = float(threshold)
         self.achieved_goal_key = achieved_goal_key
         self.goal_key = goal_key
         self.goal_state_key = goal_state_key
@@ -177,6 +187,8 @@ class GoalTransform(Transform):
         distance = torch.linalg.vector_norm(achieved_goal - target, dim=-1, keepdim=True)
         if self.reward == "distance":
             return -distance
+        if self.reward == "sparse":
+            return -(distance > self.threshold).to(distance.dtype)
         return torch.exp(-distance / self.sigma2)
 
     @torch.no_grad()

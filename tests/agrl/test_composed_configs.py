@@ -33,7 +33,7 @@ EXPERIMENTS = {
 RUNS: dict[str, list[str]] = {  # name -> overrides of agrl's config
     BASE: [],
     "make run": ["experiment=dots_distill"],
-    **{f"reward={reward}": [f"reward={reward}"] for reward in ("log", "exp", "distance")},
+    **{f"reward={reward}": [f"reward={reward}"] for reward in ("log", "exp", "distance", "sparse")},
     **{
         f"env={env} goal_space={space}": [
             f"env={env}",

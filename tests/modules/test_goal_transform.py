@@ -182,6 +182,11 @@ def test_rewards_by_hand():
     assert torch.allclose(exp, torch.tensor([[math.exp(-2.0 / 4.0)]]))
     distance = GoalTransform(model, "distance").compute_reward(achieved, latent)
     assert torch.allclose(distance, torch.tensor([[-2.0]]))  # (3, 6) to (1, 6)
+    far, near = torch.tensor([[3.0, 6.0]]), torch.tensor([[1.5, 6.0]])
+    sparse = GoalTransform(model, "sparse", threshold=1.0).compute_reward(
+        torch.cat([far, near]), latent.expand(2, 2)
+    )
+    assert torch.equal(sparse, torch.tensor([[-1.0], [0.0]]))  # 2 units away, 0.5 units
     one_hot = torch.eye(3)  # centres (0, 0), (1, -1), (-2, 0.5) in the normalised space
     mse = GoalTransform(OneHotModel(), "mse").compute_reward(achieved.expand(3, 2), one_hot)
     assert torch.allclose(mse, torch.tensor([[-2.0], [-4.0], [-9.25]]))
@@ -279,6 +284,8 @@ def test_bad_inputs():
         GoalTransform(LatentModel(), "l2")
     with pytest.raises(ValueError, match="sigma2"):
         GoalTransform(LatentModel(), "exp", sigma2=0.0)
+    with pytest.raises(ValueError, match="threshold"):
+        GoalTransform(LatentModel(), "sparse", threshold=0.0)
     env = TransformedEnv(PointEnv(goal_dim=3), GoalTransform(LatentModel(goal_dim=2)))
     with pytest.raises(ValueError, match="goal_dim=2 .* 'achieved_goal' of size 3"):
         env.reset()
