@@ -35,6 +35,7 @@ from scipy.spatial import cKDTree
 
 MAX_TABLE_CELLS = 20_000  # all-pairs tables: cells^2 int32 or float32 (1.6 GB at 20k)
 DISTANCE_ROWS = 1024  # sources per Dijkstra call: its float64 rows are cast in chunks
+DISTANCE_NEIGHBOURS = 4  # cells nearest each end of a pair that `distances` may leave through
 
 
 class ArchivePlanner:
@@ -80,6 +81,7 @@ class ArchivePlanner:
             raise ValueError(f"clearance_weight must be >= 0, got {clearance_weight!r}")
         self.points = points.detach().double().cpu().numpy()
         self.spacing = float(spacing)
+        self.link_radius = float(link_radius)
         self._tree = cKDTree(self.points)
         links = self._tree.sparse_distance_matrix(
             self._tree, float(link_radius), output_type="coo_matrix"
@@ -159,12 +161,19 @@ class ArchivePlanner:
     def distances(self, starts: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
         """The distance through explored space from each start to its target, ``[...]``.
 
-        Between two points in one archive cell (the nearest cell of each), their straight
-        distance; otherwise the straight distance to the start's cell, the cost of the
-        shortest path through the archive's cells, and the straight distance from the
-        target's cell. With ``clearance_weight=0`` that cost is the path's length; otherwise
-        links along the borders of explored space count more. All pairs of cells are
-        tabulated on the first call (``cells^2`` float32), so every later call is a look-up.
+        The shortest of the ways that go straight from the start to one of its
+        ``DISTANCE_NEIGHBOURS`` nearest archive cells, along the shortest path through the
+        archive's cells to one of the target's nearest cells, and straight on to the
+        target; for two points closer than ``link_radius`` (or nearest one same cell), their
+        straight distance if that is shorter. With ``clearance_weight=0`` the path's cost is
+        its length; otherwise links along the borders of explored space count more. All
+        pairs of cells are tabulated on the first call (``cells^2`` float32), so every later
+        call is a look-up.
+
+        Leaving through the nearest cell alone would make a distance with local minima
+        (stepping into the next cell's region can cost more than the step gains), so a
+        descent on it, or shaping with it, would stall; over a few nearest cells a step
+        toward the target along explored space always lowers it.
 
         Args:
             starts: goal features ``[..., goal_dim]``.
@@ -176,21 +185,29 @@ class ArchivePlanner:
                 f"one shape [..., {self.points.shape[-1]}]"
             )
         table = self._distance_table()
+        k = min(DISTANCE_NEIGHBOURS, len(self.points))
         flat_starts = starts.detach().reshape(-1, starts.shape[-1]).cpu().float()
         flat_targets = targets.detach().reshape(-1, targets.shape[-1]).cpu().float()
-        _, start_cells = self._tree.query(flat_starts.double().numpy())
-        _, target_cells = self._tree.query(flat_targets.double().numpy())
-        start_cell = torch.as_tensor(start_cells, dtype=torch.long)
-        target_cell = torch.as_tensor(target_cells, dtype=torch.long)
-        points = torch.as_tensor(self.points, dtype=torch.float32)
+        start_gap, start_cells = self._nearest(flat_starts, k)
+        target_gap, target_cells = self._nearest(flat_targets, k)
         through = (
-            (flat_starts - points[start_cell]).norm(dim=-1)
-            + table[start_cell, target_cell]
-            + (points[target_cell] - flat_targets).norm(dim=-1)
+            start_gap[:, :, None]
+            + table[start_cells[:, :, None], target_cells[:, None, :]]
+            + target_gap[:, None, :]
         )
+        shortest = through.flatten(1).min(dim=1).values
         straight = (flat_starts - flat_targets).norm(dim=-1)
-        distance = torch.where(start_cell == target_cell, straight, through)
+        near = (straight <= self.link_radius) | (start_cells[:, 0] == target_cells[:, 0])
+        distance = torch.where(near, torch.minimum(straight, shortest), shortest)
         return distance.reshape(starts.shape[:-1]).to(device=targets.device, dtype=targets.dtype)
+
+    def _nearest(self, points: torch.Tensor, k: int) -> tuple[torch.Tensor, torch.Tensor]:
+        """The ``k`` archive cells nearest each point: distances ``[n, k]`` float32 and
+        indices ``[n, k]``, nearest first."""
+        gaps, cells = self._tree.query(points.double().numpy(), k=k)
+        gaps, cells = np.asarray(gaps).reshape(len(points), k), np.asarray(cells)
+        cells = cells.reshape(len(points), k)
+        return torch.from_numpy(gaps).float(), torch.from_numpy(cells).long()
 
     @torch.no_grad()
     def next_waypoints(self, starts: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:

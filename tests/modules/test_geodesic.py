@@ -31,6 +31,31 @@ def test_distances_go_round_unexplored_space():
     assert costly.distances(starts, targets)[0] > 6.0
 
 
+def test_a_greedy_descent_on_the_distance_reaches_every_target_round_an_obstacle():
+    # An archive's cells are irregular: a jittered grid of [0, 4]^2 without the square (1, 3)^2.
+    generator = torch.Generator().manual_seed(0)
+    axis = torch.arange(0.0, 4.01, 0.25)
+    grid = torch.cartesian_prod(axis, axis)
+    grid = grid + 0.08 * torch.randn(grid.shape, generator=generator)
+
+    def free(points):
+        return ~((points > 1) & (points < 3)).all(-1)
+
+    planner = ArchivePlanner(grid[free(grid)], link_radius=0.45, spacing=1.0, clearance_weight=0)
+    ends = torch.rand(400, 2, generator=generator) * 4
+    ends = ends[free(ends)][:120]
+    position, targets = ends[:60].clone(), ends[60:]
+    angles = torch.arange(16) * torch.pi / 8
+    moves = torch.cat((torch.zeros(1, 2), 0.2 * torch.stack((angles.cos(), angles.sin()), -1)))
+    for _ in range(60):  # each point takes the free move of 0.2 that lowers the distance most
+        candidates = position[:, None] + moves
+        distance = planner.distances(candidates, targets[:, None].expand_as(candidates))
+        best = torch.where(free(candidates), distance, torch.inf).argmin(-1)
+        position = candidates[torch.arange(len(position)), best]
+    # no local minimum on the way: every walk ends within a move of its target
+    assert (position - targets).norm(dim=-1).max() <= 0.2
+
+
 def test_a_pair_in_two_components_gets_the_largest_finite_distance():
     points = torch.tensor([[0.0, 0.0], [0.5, 0.0], [1.0, 0.0], [10.0, 0.0], [10.5, 0.0]])
     planner = ArchivePlanner(points, link_radius=0.6, spacing=1.0, clearance_weight=0.0)
