@@ -164,16 +164,16 @@ class ArchivePlanner:
         The shortest of the ways that go straight from the start to one of its
         ``DISTANCE_NEIGHBOURS`` nearest archive cells, along the shortest path through the
         archive's cells to one of the target's nearest cells, and straight on to the
-        target; for two points closer than ``link_radius`` (or nearest one same cell), their
-        straight distance if that is shorter. With ``clearance_weight=0`` the path's cost is
+        target; for two points closer than ``link_radius`` (or whose nearest cell is the
+        same), their straight distance if that is shorter. With ``clearance_weight=0`` the path's cost is
         its length; otherwise links along the borders of explored space count more. All
         pairs of cells are tabulated on the first call (``cells^2`` float32), so every later
         call is a look-up.
 
         Leaving through the nearest cell alone would make a distance with local minima
-        (stepping into the next cell's region can cost more than the step gains), so a
-        descent on it, or shaping with it, would stall; over a few nearest cells a step
-        toward the target along explored space always lowers it.
+        (stepping into the next cell's region can cost more than the step gains), where a
+        descent on it, or shaping with it, stalls; leaving through the best of a few nearest
+        cells smooths them out (``bench/geodesic_descent.py`` checks a map for them).
 
         Args:
             starts: goal features ``[..., goal_dim]``.
