@@ -13,8 +13,9 @@ The recipe, top to bottom (every hyper-parameter is in ``agrl/conf/learn/td3.yam
    a ``TensorDictReplayBuffer`` (TorchRL's HER buffer with ``learn.her``);
 4. after each batch, ``updates_per_step`` x frames TD3 updates on sampled transitions
    (n-step ones with ``learn.n_step``), their rewards kept current by :class:`SampledRewards`
-   and, with ``learn.geodesic``, rewritten from the distance through explored space
-   (:func:`make_geodesic_reward`);
+   and, with ``learn.geodesic``, rewritten from the distance through explored space (with
+   ``learn.critic_geodesic`` that distance and its direction are also inputs of the critic:
+   :func:`make_geodesic`);
 5. :class:`LearnEvaluation`: every ``eval_every`` env steps the deterministic policy is
    evaluated on held-out targets (:class:`~agrl.evaluate.Evaluator`; with ``env.waypoints``
    also following waypoints planned through the exploration archive), and every
@@ -57,6 +58,7 @@ from agrl.factories import POLICY_GOAL, make_planner, make_stage_goal_env, waypo
 from agrl.loggers import log_figures, log_metrics
 from agrl.modules import (
     CellArchive,
+    GeodesicFeatures,
     GeodesicReward,
     GoalModel,
     GoalRelabeler,
@@ -70,6 +72,7 @@ from agrl.modules import (
     window_return,
 )
 from agrl.modules._checksum import sha256_file
+from agrl.modules.learn.geodesic import GEODESIC_FEATURES
 from agrl.modules.learn.n_step import STEPS_KEY
 from agrl.progress import progress_bar
 from agrl.seeding import seed_torch, stream_seed
@@ -129,6 +132,7 @@ def _archive(cfg: DictConfig, run_dir: Path) -> CellArchive | None:
         or learn.goals != "prior"
         or learn.guide_fraction > 0
         or learn.geodesic != "none"
+        or learn.critic_geodesic
     )
     if not needed and waypoint_options(cfg) is None:
         return None
@@ -299,17 +303,40 @@ class SampledRewards:
         return batch
 
 
-def make_geodesic_reward(cfg: DictConfig, archive: CellArchive | None) -> GeodesicReward | None:
-    """The rewriting of sampled rewards of ``learn.geodesic`` (None when ``none``), with the
-    distance through the archive's graph of the env's waypoint settings (``env.waypoints``:
-    its link radius and clearance costs; ``enabled`` only concerns evaluation)."""
+def make_geodesic(
+    cfg: DictConfig, archive: CellArchive | None
+) -> tuple[GeodesicReward | None, GeodesicFeatures | None]:
+    """The rewriting of sampled rewards of ``learn.geodesic`` (None when ``none``) and the
+    critic's features of ``learn.critic_geodesic`` (None when off), both from the distance
+    through the archive's graph of the env's waypoint settings (``env.waypoints``: its link
+    radius and clearance costs; ``enabled`` only concerns evaluation)."""
     learn = cfg.learn
-    if learn.geodesic == "none":
-        return None
-    planner = make_planner(_archive_graph_settings(cfg, "geodesic"), archive.goals)
-    return GeodesicReward(
-        planner.distances, learn.geodesic, gamma=learn.gamma, scale=learn.geodesic_scale
-    )
+    if learn.geodesic == "none" and not learn.critic_geodesic:
+        return None, None
+    setting = "geodesic" if learn.geodesic != "none" else "critic_geodesic"
+    planner = make_planner(_archive_graph_settings(cfg, setting), archive.goals)
+    reward = None
+    if learn.geodesic != "none":
+        reward = GeodesicReward(
+            planner.distances, learn.geodesic, gamma=learn.gamma, scale=learn.geodesic_scale
+        )
+    features = None
+    if learn.critic_geodesic:
+        features = GeodesicFeatures(planner.distances_and_directions, scale=planner.diameter)
+    return reward, features
+
+
+def td_discount(learn: DictConfig) -> float:
+    """The discount of the TD target: ``learn.gamma``, shortened to ``heuristic_lambda *
+    gamma`` under HuRL's horizon (Cheng, Kolobov and Swaminathan, NeurIPS 2021), where the
+    geodesic shaping keeps ``gamma`` and so stands in for the value beyond the horizon."""
+    if learn.heuristic_lambda < 1 and (learn.geodesic != "shaping" or learn.n_step != 1):
+        raise ValueError(
+            f"learn.heuristic_lambda={learn.heuristic_lambda} shortens the horizon behind the "
+            "geodesic potential: it needs learn.geodesic=shaping and learn.n_step=1, got "
+            f"learn.geodesic={learn.geodesic} and learn.n_step={learn.n_step}"
+        )
+    return learn.gamma * learn.heuristic_lambda
 
 
 def _mean_losses(losses: list) -> dict[str, float]:
@@ -451,6 +478,7 @@ def make_actor_critic(cfg: DictConfig, env: Any) -> tuple[TensorDictModule, Tens
         critic=cfg.learn.critic,
         critic_embedding=cfg.learn.critic_embedding,
         critic_layer_norm=cfg.learn.critic_layer_norm,
+        critic_features_dim=GEODESIC_FEATURES if cfg.learn.critic_geodesic else 0,
         goal_key=POLICY_GOAL,
         device=cfg.device,
     )
@@ -473,7 +501,7 @@ def make_agent(cfg: DictConfig, env: Any, goal_model: GoalModel) -> Agent:
         actor,
         critic,
         env.action_spec,
-        gamma=learn.gamma,
+        gamma=td_discount(learn),
         tau=learn.tau,
         policy_noise=learn.policy_noise,
         noise_clip=learn.noise_clip,
@@ -640,10 +668,13 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
     agent = make_agent(cfg, env, goal_model)
     n_step = NStepTransitions(learn.n_step, learn.gamma) if learn.n_step > 1 else None
     sampled_rewards = SampledRewards(cfg, env, n_step)
-    geodesic = make_geodesic_reward(cfg, archive)
-    reward_keys = sampled_rewards.keys + (geodesic.keys if geodesic is not None else [])
+    rewrites = [m for m in make_geodesic(cfg, archive) if m is not None]  # after relabelling
+    reward_keys = sampled_rewards.keys + [key for m in rewrites for key in m.keys]
     reward_keys += n_step.keys if n_step is not None else []
-    buffer, stored_keys = make_buffer(cfg, env, agent.update.loss.in_keys, reward_keys)
+    computed = [m.features_key for m in rewrites if isinstance(m, GeodesicFeatures)]
+    computed += [("next", key) for key in computed]
+    loss_keys = [key for key in agent.update.loss.in_keys if key not in computed]
+    buffer, stored_keys = make_buffer(cfg, env, loss_keys, reward_keys)
     collector, guide = make_collector(cfg, env, agent.policy, archive)
     evaluation = LearnEvaluation(cfg, goal_model, archive, run_dir, logger)
     checkpointer = Checkpointer(run_dir)
@@ -674,7 +705,9 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
             losses = []
             for _ in range(steps):
                 sample = sampled_rewards.fresh(buffer.sample())
-                losses.append(agent.update(geodesic(sample) if geodesic is not None else sample))
+                for rewrite in rewrites:
+                    sample = rewrite(sample)
+                losses.append(agent.update(sample))
             progress.updates += steps
             train.update(_mean_losses(losses))
         elapsed = time.perf_counter() - tic

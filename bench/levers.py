@@ -33,6 +33,11 @@ LEVERS: dict[str, list[str]] = {  # name -> overrides on top of experiment=origi
     BASELINE: [],
     "geodesic shaping": ["learn.geodesic=shaping"],
     "geodesic reward": ["learn.geodesic=reward"],
+    "geodesic critic, shaping, HuRL 0.5": [
+        "learn.critic_geodesic=true",
+        "learn.geodesic=shaping",
+        "learn.heuristic_lambda=0.5",
+    ],
     "n-step 5": ["learn.n_step=5"],
     "MRN critic": ["learn.critic=mrn"],
     "LayerNorm critics, 4x updates, batch 128": [

@@ -283,6 +283,7 @@ class LearnConfig:
     n_step: int = _bounded(ge=1)
     geodesic: str = _choice(GEODESIC_MODES)
     geodesic_scale: float = _bounded(gt=0)
+    heuristic_lambda: float = _bounded(ge=0, le=1)
     gamma: float = _bounded(ge=0, le=1)
     tau: float = _bounded(gt=0, le=1)
     policy_noise: float = _bounded(ge=0)
@@ -298,6 +299,7 @@ class LearnConfig:
     critic: str = _choice(CRITICS)
     critic_embedding: int = _bounded(ge=1)
     critic_layer_norm: bool = MISSING
+    critic_geodesic: bool = MISSING
     eval_every: int = _bounded(ge=1)
     eval_targets: int = _bounded(ge=1)
     eval_seed: int = _bounded(ge=0)

@@ -1,9 +1,9 @@
 """Goal-conditioned learning: the goal transform (goals and rewards), the robot-frame goal,
 the TD3 actor-critic (with the MRN critic) and update, hindsight relabelling, multi-step
-transitions and the geodesic training reward."""
+transitions, and the geodesic training reward and critic features."""
 
 from agrl.modules.learn.actor_critic import make_exploration_policy, make_td3_actor_critic
-from agrl.modules.learn.geodesic import GeodesicReward
+from agrl.modules.learn.geodesic import GeodesicFeatures, GeodesicReward
 from agrl.modules.learn.goal_transform import GoalTransform
 from agrl.modules.learn.her import GoalRelabeler
 from agrl.modules.learn.metric_residual_critic import MetricResidualCritic
@@ -12,6 +12,7 @@ from agrl.modules.learn.robot_frame_goal import RobotFrameGoal
 from agrl.modules.learn.td3_update import TD3Update
 
 __all__ = [
+    "GeodesicFeatures",
     "GeodesicReward",
     "GoalRelabeler",
     "GoalTransform",

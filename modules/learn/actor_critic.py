@@ -26,6 +26,8 @@ def make_td3_actor_critic(
     critic: str = "mlp",
     critic_embedding: int = 16,
     critic_layer_norm: bool = False,
+    critic_features_dim: int = 0,
+    critic_features_key: NestedKey = "geodesic_features",
     activation: type[nn.Module] = nn.ReLU,
     observation_key: NestedKey = "observation",
     goal_key: NestedKey = "goal",
@@ -36,7 +38,8 @@ def make_td3_actor_critic(
 
     - actor: ``[observation, goal] -> action``, an MLP squashed by tanh into the action
       bounds;
-    - critic: ``[observation, goal, action] -> "state_action_value"`` ``[..., 1]``, an MLP
+    - critic: ``[observation, goal, (features,) action] -> "state_action_value"``
+      ``[..., 1]``, an MLP
       (``critic="mlp"``, with ``critic_layer_norm`` a LayerNorm after each hidden layer,
       which keeps the values in range at high update-to-data ratios) or the Metric Residual
       Network (``"mrn"``, :class:`~agrl.modules.MetricResidualCritic`); TD3Loss makes the
@@ -60,6 +63,10 @@ def make_td3_actor_critic(
         critic: ``"mlp"`` or ``"mrn"``.
         critic_embedding: the MRN's embedding size.
         critic_layer_norm: LayerNorm after each hidden layer of the MLP critic.
+        critic_features_dim: the size of ``critic_features_key``, inputs of the MLP critic
+            alone (0: none), e.g. :class:`~agrl.modules.GeodesicFeatures` known only in
+            training.
+        critic_features_key: their key.
         activation: hidden-layer activation class of both networks.
         observation_key: key of the observation.
         goal_key: key of the goal code.
@@ -71,7 +78,7 @@ def make_td3_actor_critic(
 
     Raises:
         ValueError: an action spec that is not bounded, an unknown ``critic``, or
-            ``critic_layer_norm`` with the MRN.
+            ``critic_layer_norm`` or ``critic_features_dim`` with the MRN.
 
     Example:
         >>> import torch
@@ -103,8 +110,11 @@ def make_td3_actor_critic(
     if critic not in CRITICS:
         raise ValueError(f"critic={critic!r}: expected one of {CRITICS}")
     if critic == "mrn":
-        if critic_layer_norm:
-            raise ValueError("critic_layer_norm applies to the MLP critic, not to critic='mrn'")
+        if critic_layer_norm or critic_features_dim:
+            raise ValueError(
+                "critic_layer_norm and critic_features_dim apply to the MLP critic, "
+                "not to critic='mrn'"
+            )
         network = MetricResidualCritic(
             observation_dim,
             goal_dim,
@@ -117,7 +127,7 @@ def make_td3_actor_critic(
     else:
         norms = [{"normalized_shape": width} for width in critic_hidden]
         network = MLP(
-            in_features=observation_dim + goal_dim + action_dim,
+            in_features=observation_dim + goal_dim + critic_features_dim + action_dim,
             out_features=1,
             num_cells=list(critic_hidden),
             activation_class=activation,
@@ -125,7 +135,10 @@ def make_td3_actor_critic(
             norm_kwargs=norms if critic_layer_norm else None,
             device=device,
         )
-    critic_module = ValueOperator(network, in_keys=[observation_key, goal_key, action_key])
+    features = [critic_features_key] if critic_features_dim else []
+    critic_module = ValueOperator(
+        network, in_keys=[observation_key, goal_key, *features, action_key]
+    )
     return actor, critic_module
 
 

@@ -17,6 +17,9 @@ relabelled their goals (HER), so relabelled goals are shaped with their own dist
 n-step transitions (:class:`~agrl.modules.NStepTransitions`) the shaping is that of the k
 steps, ``gamma^k * Phi(s_{t+k}, g) - Phi(s_t, g)``, and the plain reward the discounted sum
 over the steps' achieved goals.
+
+:class:`GeodesicFeatures` hands the same distance, and the direction it falls in, to the
+critic as inputs (the actor never sees them), also on sampled batches after relabelling.
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ from tensordict.utils import NestedKey
 from agrl.modules.learn.n_step import STEPS_KEY, WINDOW_KEY, window_return
 
 GEODESIC_MODES = ("none", "shaping", "reward")
+GEODESIC_FEATURES = 3  # the distance, and the direction of the way in the robot's frame
 
 
 class GeodesicReward:
@@ -141,4 +145,105 @@ class GeodesicReward:
         kept = (~batch.get(self.terminated_key)).to(after.dtype)
         reward = batch.get(self.reward_key) + discount * kept * after - before
         batch.set(self.reward_key, reward)
+        return batch
+
+
+class GeodesicFeatures:
+    """Adds to sampled transitions what the critic needs to know of the way to the goal.
+
+    A critic that sees only the robot's pose and the goal must learn the distance through
+    explored space and its detours itself, and a critic that misses them leads the actor
+    straight at the obstacle. These features hand it the distance through explored space
+    and the direction of its first leg, for ``s`` and ``s'`` alike: ``[d(s, g) / scale,
+    cos, sin]``, the direction turned into the robot's frame (so the value of a turn and a
+    speed is a simple function of them). Only the critic reads them, and only in training:
+    the actor, which alone acts at evaluation, still gets nothing but its observation and
+    the goal's code (an asymmetric actor-critic, Pinto et al., RSS 2018).
+
+    Args:
+        distances_and_directions: ``(starts, targets) -> (d [...], unit direction
+            [..., 2])`` between 2-D goal features, e.g.
+            :meth:`agrl.modules.ArchivePlanner.distances_and_directions`.
+        scale: distance per unit of the first feature (e.g. the archive's diameter).
+        achieved_goal_key: the goal features of ``s`` (and, under ``"next"``, of ``s'``).
+        goal_state_key: the goal's features.
+        heading_key: the robot's state, whose last entry is its heading (radians).
+        features_key: where the features are written (and, under ``"next"``, those of
+            ``s'``).
+
+    Raises:
+        ValueError: a non-positive ``scale``.
+
+    Example:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> from agrl.modules import ArchivePlanner, GeodesicFeatures
+        >>> grid = torch.cartesian_prod(torch.arange(0.0, 4.5, 0.5), torch.arange(0.0, 4.5, 0.5))
+        >>> planner = ArchivePlanner(
+        ...     grid[~((grid > 1) & (grid < 3)).all(-1)], 0.6, 1.0, clearance_weight=0.0
+        ... )
+        >>> features = GeodesicFeatures(planner.distances_and_directions, scale=10.0)
+        >>> step = {  # facing east at (0.1, 2.6), with the square between it and (4, 2.6)
+        ...     "achieved_goal": torch.tensor([[0.1, 2.6]]),
+        ...     "state": torch.tensor([[0.1, 2.6, 0.0]]),
+        ...     "goal_state": torch.tensor([[4.0, 2.6]]),
+        ...     "next": {"achieved_goal": torch.tensor([[0.6, 2.6]]),
+        ...              "state": torch.tensor([[0.6, 2.6, 0.0]])},
+        ... }
+        >>> batch = features(TensorDict(step, batch_size=[1]))
+        >>> [round(x, 2) for x in batch["geodesic_features"][0].tolist()]  # ahead, to the left
+        [0.45, 0.71, 0.71]
+    """
+
+    def __init__(
+        self,
+        distances_and_directions: Callable[
+            [torch.Tensor, torch.Tensor], tuple[torch.Tensor, torch.Tensor]
+        ],
+        scale: float,
+        *,
+        achieved_goal_key: NestedKey = "achieved_goal",
+        goal_state_key: NestedKey = "goal_state",
+        heading_key: NestedKey = "state",
+        features_key: NestedKey = "geodesic_features",
+    ) -> None:
+        if not scale > 0:
+            raise ValueError(f"scale must be positive, got {scale!r}")
+        self.distances_and_directions = distances_and_directions
+        self.scale = float(scale)
+        self.achieved_goal_key = achieved_goal_key
+        self.goal_state_key = goal_state_key
+        self.heading_key = heading_key
+        self.features_key = features_key
+
+    @property
+    def keys(self) -> list[NestedKey]:
+        """The entries of a transition it reads (a replay buffer must store them)."""
+        return [
+            self.goal_state_key,
+            self.achieved_goal_key,
+            ("next", self.achieved_goal_key),
+            self.heading_key,
+            ("next", self.heading_key),
+        ]
+
+    @torch.no_grad()
+    def __call__(self, batch: TensorDictBase) -> TensorDictBase:
+        """``batch`` with the features of ``s`` and ``s'`` (in place)."""
+        goal = batch.get(self.goal_state_key)
+        where = torch.cat(
+            (batch.get(self.achieved_goal_key), batch.get(("next", self.achieved_goal_key)))
+        )
+        distance, direction = self.distances_and_directions(where, torch.cat((goal, goal)))
+        heading = torch.cat(
+            (batch.get(self.heading_key)[..., -1:], batch.get(("next", self.heading_key))[..., -1:])
+        )
+        cos, sin = heading.cos(), heading.sin()
+        dx, dy = direction.unbind(-1)
+        forward = cos.squeeze(-1) * dx + sin.squeeze(-1) * dy
+        left = cos.squeeze(-1) * dy - sin.squeeze(-1) * dx
+        features = torch.stack((distance / self.scale, forward, left), -1)
+        now, after = features.chunk(2)
+        batch.set(self.features_key, now)
+        batch.set(("next", self.features_key), after)
         return batch

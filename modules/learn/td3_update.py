@@ -13,13 +13,17 @@ from typing import Any
 
 import torch
 from tensordict import TensorDict, TensorDictBase
-from tensordict.nn import TensorDictModule
+from tensordict.nn import TensorDictModule, TensorDictSequential
 from torchrl.data import TensorSpec
 from torchrl.objectives import SoftUpdate, TD3Loss
 
 from agrl.modules.learn.actor_critic import single_action_spec
 
 LOSS_FUNCTIONS = ("l2", "smooth_l1", "l1")
+
+
+def _pass_through(*entries: torch.Tensor) -> tuple[torch.Tensor, ...]:
+    return entries
 
 
 class TD3Update:
@@ -30,6 +34,10 @@ class TD3Update:
     critics, followed by a soft update of all target networks. The critic loss is
     :class:`~torchrl.objectives.TD3Loss`'s ``value_loss``; the actor loss has the value of its
     ``actor_loss`` but evaluates only the critic that TD3 uses (:meth:`actor_loss`).
+
+    A critic may read entries the actor does not (e.g. :class:`~agrl.modules.GeodesicFeatures`,
+    known only in training): TD3Loss builds the next state's critic input from the actor's
+    inputs alone, so the loss gets the actor followed by a pass-through of those entries.
 
     The actor's parameters are trained in place (a collector holding the actor, or the
     exploration policy built on it, sees every update). The critics' parameters are
@@ -104,6 +112,13 @@ class TD3Update:
         if loss_function not in LOSS_FUNCTIONS:
             raise ValueError(
                 f"loss_function must be one of {LOSS_FUNCTIONS}, got {loss_function!r}"
+            )
+        critic_only = [
+            key for key in critic.in_keys if key not in actor.in_keys and key not in actor.out_keys
+        ]
+        if critic_only:
+            actor = TensorDictSequential(
+                actor, TensorDictModule(_pass_through, in_keys=critic_only, out_keys=critic_only)
             )
         self.loss = TD3Loss(
             actor,

@@ -82,6 +82,7 @@ class ArchivePlanner:
         self.points = points.detach().double().cpu().numpy()
         self.spacing = float(spacing)
         self.link_radius = float(link_radius)
+        self._cells = torch.from_numpy(self.points).float()
         self._tree = cKDTree(self.points)
         links = self._tree.sparse_distance_matrix(
             self._tree, float(link_radius), output_type="coo_matrix"
@@ -165,10 +166,10 @@ class ArchivePlanner:
         ``DISTANCE_NEIGHBOURS`` nearest archive cells, along the shortest path through the
         archive's cells to one of the target's nearest cells, and straight on to the
         target; for two points closer than ``link_radius`` (or whose nearest cell is the
-        same), their straight distance if that is shorter. With ``clearance_weight=0`` the path's cost is
-        its length; otherwise links along the borders of explored space count more. All
-        pairs of cells are tabulated on the first call (``cells^2`` float32), so every later
-        call is a look-up.
+        same), their straight distance if that is shorter. With ``clearance_weight=0`` the
+        path's cost is its length; otherwise links along the borders of explored space count
+        more. All pairs of cells are tabulated on the first call (``cells^2`` float32), so
+        every later call is a look-up.
 
         Leaving through the nearest cell alone would make a distance with local minima
         (stepping into the next cell's region can cost more than the step gains), where a
@@ -179,6 +180,35 @@ class ArchivePlanner:
             starts: goal features ``[..., goal_dim]``.
             targets: goal features of the same shape.
         """
+        distance, _ = self._shortest_ways(starts, targets)
+        return distance.reshape(starts.shape[:-1]).to(device=targets.device, dtype=targets.dtype)
+
+    @torch.no_grad()
+    def distances_and_directions(
+        self, starts: torch.Tensor, targets: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """:meth:`distances`, and the unit vector from each start along the first leg of its
+        way (to the archive cell it leaves through, or to the target when it goes straight),
+        ``[..., goal_dim]``: the direction the distance falls fastest in, from the same
+        look-up (zero where a start sits on that point).
+
+        Args:
+            starts: goal features ``[..., goal_dim]``.
+            targets: goal features of the same shape.
+        """
+        distance, first = self._shortest_ways(starts, targets)
+        leg = first - starts.detach().reshape(first.shape).cpu().float()
+        direction = leg / leg.norm(dim=-1, keepdim=True).clamp(min=1e-6)
+        like = {"device": targets.device, "dtype": targets.dtype}
+        return distance.reshape(starts.shape[:-1]).to(**like), direction.reshape(starts.shape).to(
+            **like
+        )
+
+    def _shortest_ways(
+        self, starts: torch.Tensor, targets: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Flat ``[n]`` distances and ``[n, goal_dim]`` first points of the ways of
+        :meth:`distances` (float32, on the CPU)."""
         if starts.shape != targets.shape or starts.shape[-1] != self.points.shape[-1]:
             raise ValueError(
                 f"starts {tuple(starts.shape)} and targets {tuple(targets.shape)} must have "
@@ -195,11 +225,20 @@ class ArchivePlanner:
             + table[start_cells[:, :, None], target_cells[:, None, :]]
             + target_gap[:, None, :]
         )
-        shortest = through.flatten(1).min(dim=1).values
+        shortest, way = through.flatten(1).min(dim=1)
+        leaving = start_cells.gather(1, (way // k)[:, None]).squeeze(1)
+        first = self._cells[leaving]
         straight = (flat_starts - flat_targets).norm(dim=-1)
         near = (straight <= self.link_radius) | (start_cells[:, 0] == target_cells[:, 0])
-        distance = torch.where(near, torch.minimum(straight, shortest), shortest)
-        return distance.reshape(starts.shape[:-1]).to(device=targets.device, dtype=targets.dtype)
+        goes_straight = near & (straight <= shortest)
+        distance = torch.where(goes_straight, straight, shortest)
+        first = torch.where(goes_straight[:, None], flat_targets, first)
+        return distance, first
+
+    @property
+    def diameter(self) -> float:
+        """The longest shortest path between two cells (tabulated on the first call)."""
+        return float(self._distance_table().max())
 
     def _nearest(self, points: torch.Tensor, k: int) -> tuple[torch.Tensor, torch.Tensor]:
         """The ``k`` archive cells nearest each point: distances ``[n, k]`` float32 and

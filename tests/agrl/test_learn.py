@@ -303,27 +303,35 @@ def test_the_exp_reward_anneals_and_sampled_rewards_follow(
     assert [float(r["train/reward_sigma2"]) for r in rows] == [100.0, 50.0, 25.0, 12.5]
 
 
-@pytest.mark.parametrize("mode", ["shaping", "reward"])
+@pytest.mark.parametrize(
+    ("mode", "heuristic_lambda"),
+    [("shaping", 1.0), ("reward", 1.0), ("shaping", 0.5)],
+    ids=["shaping", "reward", "shaping-short-horizon"],
+)
 def test_geodesic_rewards_are_what_the_updates_learn_from(
-    room_run, open_room, compose_config, tmp_path, monkeypatch, mode
+    room_run, open_room, compose_config, tmp_path, monkeypatch, mode, heuristic_lambda
 ):
     from agrl.factories import make_planner
     from agrl.modules import TD3Update
 
     keys = ["achieved_goal", "goal_state", ("next", "achieved_goal"), ("next", "reward")]
-    sampled = []
+    sampled, discounts = [], set()
     update = TD3Update.__call__
 
     def recording_update(self, batch):
         sampled.append(batch.select(*keys, strict=False).clone())
+        discounts.add(round(float(self.loss.value_estimator.gamma), 6))
         return update(self, batch)
 
     monkeypatch.setattr(TD3Update, "__call__", recording_update)
     run_dir = _copy(room_run, tmp_path)
     settings = ["reward=distance", f"learn.geodesic={mode}", "learn.geodesic_scale=50"]
+    settings += [f"learn.heuristic_lambda={heuristic_lambda}"]
     cfg = compose_config(*open_room, *settings, "learn.env_steps=2880", "learn.gamma=0.9")
     run_learn(cfg, run_dir)
     assert sampled
+    # the TD target discounts by lambda * gamma; the shaping below keeps gamma
+    assert discounts == {round(0.9 * heuristic_lambda, 6)}
     batch = sampled[-1]
     planner = make_planner(cfg.env.waypoints, CellArchive.load(run_dir / "archive").goals)
     goal = batch["goal_state"]
@@ -337,12 +345,55 @@ def test_geodesic_rewards_are_what_the_updates_learn_from(
     assert torch.allclose(batch["next", "reward"], expected, atol=1e-4)
 
 
-def test_geodesic_rewards_need_the_envs_archive_graph(compose_config):
-    from agrl.learn import make_geodesic_reward
+def test_the_critic_learns_from_the_geodesic_features_and_the_actor_acts_without_them(
+    room_run, open_room, compose_config, tmp_path, monkeypatch
+):
+    from agrl.factories import make_planner
+    from agrl.modules import TD3Update
 
-    cfg = compose_config("experiment=arm", "learn.geodesic=shaping")
-    with pytest.raises(ValueError, match="env=arm has no env.waypoints"):
-        make_geodesic_reward(cfg, archive=None)
+    sampled = []
+    update = TD3Update.__call__
+
+    def recording_update(self, batch):
+        sampled.append(batch.clone())
+        return update(self, batch)
+
+    monkeypatch.setattr(TD3Update, "__call__", recording_update)
+    run_dir = _copy(room_run, tmp_path)
+    cfg = compose_config(*open_room, "learn.critic_geodesic=true", "learn.env_steps=2880")
+    result = run_learn(cfg, run_dir)
+    assert result.env_steps == 2880
+    batch = sampled[-1]
+    planner = make_planner(cfg.env.waypoints, CellArchive.load(run_dir / "archive").goals)
+    for prefix in ((), ("next",)):
+        distance = planner.distances(batch[(*prefix, "achieved_goal")], batch["goal_state"])
+        features = batch[(*prefix, "geodesic_features")]
+        assert torch.allclose(features[:, 0] * planner.diameter, distance, atol=1e-3)
+    # the saved actor is the plain one: observation and goal code in, action out
+    actor_state = torch.load(run_dir / "actor.pt")
+    assert all(not key.startswith("module.1") for key in actor_state)
+
+
+@pytest.mark.parametrize(
+    "settings",
+    [["learn.geodesic=none"], ["learn.geodesic=shaping", "learn.n_step=3"]],
+    ids=["no-potential", "n-step"],
+)
+def test_a_short_horizon_needs_the_one_step_geodesic_shaping(compose_config, settings):
+    from agrl.learn import td_discount
+
+    cfg = compose_config("experiment=original", "learn.heuristic_lambda=0.5", *settings)
+    with pytest.raises(ValueError, match="learn.heuristic_lambda=0.5 .* needs learn.geodesic"):
+        td_discount(cfg.learn)
+
+
+def test_geodesic_rewards_need_the_envs_archive_graph(compose_config):
+    from agrl.learn import make_geodesic
+
+    for setting in ("learn.geodesic=shaping", "learn.critic_geodesic=true"):
+        cfg = compose_config("experiment=arm", setting)
+        with pytest.raises(ValueError, match=f"(?i){setting}.* env=arm has no env.waypoints"):
+            make_geodesic(cfg, archive=None)
 
 
 @pytest.mark.parametrize(

@@ -2,7 +2,7 @@ import pytest
 import torch
 from tensordict import TensorDict
 
-from agrl.modules import ArchivePlanner, GeodesicReward
+from agrl.modules import ArchivePlanner, GeodesicFeatures, GeodesicReward
 
 
 def _around_a_square(**clearance):
@@ -61,6 +61,61 @@ def test_a_pair_in_two_components_gets_the_largest_finite_distance():
     planner = ArchivePlanner(points, link_radius=0.6, spacing=1.0, clearance_weight=0.0)
     distances = planner.distances(torch.tensor([[0.0, 0.0], [0.0, 0.0]]), points[[2, 4]])
     assert distances.tolist() == pytest.approx([1.0, 1.0])
+
+
+def test_the_direction_of_a_way_leads_down_its_distance_round_the_obstacle():
+    planner = _around_a_square()
+    generator = torch.Generator().manual_seed(1)
+    ends = torch.rand(600, 2, generator=generator) * 4
+    ends = ends[~((ends > 1.1) & (ends < 2.9)).all(-1)][:400]
+    starts, targets = ends[:200], ends[200:]
+    distance, direction = planner.distances_and_directions(starts, targets)
+    assert torch.equal(distance, planner.distances(starts, targets))
+    assert torch.allclose(direction.norm(dim=-1), torch.ones(200), atol=1e-5)
+    # a short step along it shortens the way by about its length (the distance's slope is 1)
+    gain = distance - planner.distances(starts + 0.05 * direction, targets)
+    assert (gain > 0.04).float().mean() > 0.95
+    # from (0, 2.1), round the square to (4, 2.1): up the west side, the shorter way
+    _, up = planner.distances_and_directions(torch.tensor([[0.0, 2.1]]), torch.tensor([[4.0, 2.1]]))
+    assert up[0, 1] > 0.9
+    # any leading shape
+    _, shaped = planner.distances_and_directions(starts.view(20, 10, 2), targets.view(20, 10, 2))
+    assert torch.equal(shaped.reshape(200, 2), direction)
+
+
+def test_critic_features_are_the_distance_and_the_direction_in_the_robots_frame():
+    planner = _around_a_square()
+    generator = torch.Generator().manual_seed(2)
+    n = 64
+    where, after = (
+        torch.rand(n, 2, generator=generator) * 4,
+        torch.rand(n, 2, generator=generator) * 4,
+    )
+    heading, turned = (torch.rand(2, n, 1, generator=generator) * 2 - 1) * torch.pi
+    goal = torch.tensor([[4.0, 2.0]]).expand(n, 2)
+    batch = TensorDict(
+        {
+            "achieved_goal": where,
+            "state": torch.cat((where, heading), -1),
+            "goal_state": goal,
+            "next": {"achieved_goal": after, "state": torch.cat((after, turned), -1)},
+        },
+        batch_size=[n],
+    )
+    features = GeodesicFeatures(planner.distances_and_directions, scale=8.0)
+    assert set(features.keys) <= set(batch.keys(True))
+    features(batch)
+    for prefix, xy, theta in (((), where, heading), (("next",), after, turned)):
+        distance, direction = planner.distances_and_directions(xy, goal)
+        observed = batch[(*prefix, "geodesic_features")]
+        assert torch.allclose(observed[:, 0], distance / 8.0)
+        # turned back by the heading, the robot-frame direction is the world-frame one
+        cos, sin = theta.cos().squeeze(-1), theta.sin().squeeze(-1)
+        forward, left = observed[:, 1], observed[:, 2]
+        world = torch.stack((cos * forward - sin * left, sin * forward + cos * left), -1)
+        assert torch.allclose(world, direction, atol=1e-5)
+    with pytest.raises(ValueError, match="scale must be positive"):
+        GeodesicFeatures(planner.distances_and_directions, scale=0.0)
 
 
 def test_distances_of_mismatched_shapes_are_refused():

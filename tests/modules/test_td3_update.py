@@ -160,3 +160,27 @@ def test_critic_regression_loss_is_configurable(loss_function):
     assert losses[-10:].mean() < 0.6 * losses[:10].mean()  # l1 falls slowest: 1.82 -> 0.92
     with pytest.raises(ValueError, match=r"loss_function must be one of .*'huber'"):
         make_update(loss_function="huber")
+
+
+def test_a_critic_reads_entries_the_actor_does_not_at_both_ends_of_a_step():
+    torch.manual_seed(0)
+    actor, critic = make_td3_actor_critic(
+        4, 2, SPEC, actor_hidden=(16,), critic_hidden=(32, 32), critic_features_dim=3
+    )
+    assert "geodesic_features" in critic.in_keys and "geodesic_features" not in actor.in_keys
+    update = TD3Update(actor, critic, SPEC, policy_noise=0.0)
+    batch = replay_batch()
+    gen = torch.Generator().manual_seed(1)
+    batch["geodesic_features"] = torch.randn(64, 3, generator=gen)
+    batch["next", "geodesic_features"] = torch.randn(64, 3, generator=gen)
+    loss, _ = update.loss.value_loss(batch.clone())
+    # the TD target reads the next state's features: other ones change the critic loss
+    other = batch.clone()
+    other["next", "geodesic_features"] = torch.randn(64, 3, generator=gen)
+    assert not torch.allclose(update.loss.value_loss(other)[0], loss)
+    # the actor's loss reads the current ones, and the actor alone still acts without them
+    assert torch.isfinite(update.actor_loss(batch))
+    plain = batch.exclude("geodesic_features", ("next", "geodesic_features"))
+    assert actor(plain.clone())["action"].shape == (64, 2)
+    with pytest.raises(KeyError):
+        update.loss.value_loss(plain)

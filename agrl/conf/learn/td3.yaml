@@ -35,6 +35,10 @@ geodesic: none                 # sampled rewards from the distance d through exp
                                # (potential-based: the optimal policy is kept) | reward: the
                                # reward replaced by -d(s', g) / scale
 geodesic_scale: 100.0          # ... that scale: goal-feature units of distance per unit
+heuristic_lambda: 1.0          # HuRL's horizon (Cheng et al., NeurIPS 2021; not in the paper):
+                               # the TD target discounts by heuristic_lambda * gamma, the shaping
+                               # keeps gamma, so the potential stands in for the value beyond the
+                               # short horizon; needs geodesic=shaping (1.0: off)
 gamma: 0.98                    # discount (time-limit ends bootstrap: truncated, not terminated)
 tau: 0.005                     # target-network soft-update rate
 policy_noise: 0.2              # TD3 target-policy smoothing noise (std)
@@ -53,6 +57,11 @@ critic: mlp                    # mlp (the original's) | mrn: the Metric Residual
 critic_embedding: 16           # ... its embedding size
 critic_layer_norm: false       # LayerNorm after each hidden layer of the MLP critics (for high
                                # updates_per_step; not in the paper)
+critic_geodesic: false         # the MLP critics also see the distance through explored space
+                               # (as learn.geodesic's) and its direction in the robot's frame,
+                               # in training only: the actor acts on its observation and the
+                               # goal's code alone (asymmetric actor-critic, Pinto et al. 2018;
+                               # not in the paper; needs env.waypoints)
 eval_every: 200000             # env steps between evaluations on the held-out targets
 eval_targets: 200              # held-out targets from env.sample_valid_goals (never the archive)
 eval_seed: 20240101            # their fixed seed: every run evaluates on the same targets
