@@ -509,6 +509,9 @@ def make_agent(cfg: DictConfig, env: Any, goal_model: GoalModel) -> Agent:
         actor_lr=learn.actor_lr,
         critic_lr=learn.critic_lr,
         loss_function=learn.loss_function,
+        greedy_weight=learn.greedy_actor_weight,
+        greedy_candidates=learn.greedy_actor_candidates,
+        greedy_states=learn.greedy_actor_states,
     )
     return Agent(actor, critic, policy, update)
 

@@ -38,6 +38,13 @@ LEVERS: dict[str, list[str]] = {  # name -> overrides on top of experiment=origi
         "learn.geodesic=shaping",
         "learn.heuristic_lambda=0.5",
     ],
+    "geodesic critic, shaping, HuRL 0.5, lasers, greedy actor": [
+        "learn.critic_geodesic=true",
+        "learn.geodesic=shaping",
+        "learn.heuristic_lambda=0.5",
+        "env.lasers=16",
+        "learn.greedy_actor_weight=1.0",
+    ],
     "n-step 5": ["learn.n_step=5"],
     "MRN critic": ["learn.critic=mrn"],
     "LayerNorm critics, 4x updates, batch 128": [

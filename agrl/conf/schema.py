@@ -300,6 +300,9 @@ class LearnConfig:
     critic_embedding: int = _bounded(ge=1)
     critic_layer_norm: bool = MISSING
     critic_geodesic: bool = MISSING
+    greedy_actor_weight: float = _bounded(ge=0)
+    greedy_actor_candidates: int = _bounded(ge=1)
+    greedy_actor_states: int = _bounded(ge=1)
     eval_every: int = _bounded(ge=1)
     eval_targets: int = _bounded(ge=1)
     eval_seed: int = _bounded(ge=0)

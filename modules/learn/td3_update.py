@@ -65,6 +65,15 @@ class TD3Update:
         deactivate_vmap: evaluate the twin critics one after the other instead of with
             ``torch.vmap`` (measured faster on CPU at these sizes: vmap's batched linear
             layers cost more than two plain ones).
+        greedy_weight: weight of a second actor loss term (0: TD3's alone), the squared
+            distance from the actor's action to the best, by the first critic, of
+            ``greedy_candidates`` uniform actions and the actor's own, on the first
+            ``greedy_states`` states of the batch (policy improvement by sampling, as in
+            Simmons-Edler et al., 2019). The deterministic policy gradient only climbs the
+            critic locally: where the critic is flat around the actor's action (a robot
+            pushing against an obstacle moves nowhere whatever it turns), it never leaves.
+        greedy_candidates: uniform actions drawn per state for that term.
+        greedy_states: states of each batch it is computed on.
 
     Raises:
         ValueError: ``policy_delay < 1``, an unknown ``loss_function`` or an unbounded
@@ -106,6 +115,9 @@ class TD3Update:
         critic_lr: float = 1e-3,
         loss_function: str = "l2",
         deactivate_vmap: bool = True,
+        greedy_weight: float = 0.0,
+        greedy_candidates: int = 32,
+        greedy_states: int = 256,
     ) -> None:
         if isinstance(policy_delay, bool) or not isinstance(policy_delay, int) or policy_delay < 1:
             raise ValueError(f"policy_delay must be an int >= 1, got {policy_delay!r}")
@@ -143,6 +155,14 @@ class TD3Update:
         self._first_critic_params = self.loss.qvalue_network_params[0].detach()
         self.policy_delay = policy_delay
         self.num_updates = 0
+        if not greedy_weight >= 0 or greedy_candidates < 1 or greedy_states < 1:
+            raise ValueError(
+                f"greedy_weight must be >= 0 and greedy_candidates, greedy_states >= 1, got "
+                f"{greedy_weight!r}, {greedy_candidates!r}, {greedy_states!r}"
+            )
+        self.greedy_weight = float(greedy_weight)
+        self.greedy_candidates = int(greedy_candidates)
+        self.greedy_states = int(greedy_states)
 
     def __call__(self, batch: TensorDictBase) -> TensorDict:
         """One critic step, plus an actor step and target update every ``policy_delay`` calls.
@@ -192,7 +212,27 @@ class TD3Update:
         actor_output = loss.actor_network(batch.select(*loss.actor_network.in_keys, strict=False))
         with self._first_critic_params.to_module(loss.qvalue_network):
             q_value = loss.qvalue_network(actor_output).get(loss.tensor_keys.state_action_value)
-        return -q_value.mean()
+            if not self.greedy_weight:
+                return -q_value.mean()
+            return -q_value.mean() + self.greedy_weight * self._greedy_gap(actor_output)
+
+    def _greedy_gap(self, actor_output: TensorDictBase) -> torch.Tensor:
+        """Mean squared distance from the actor's actions to the critic's best candidates
+        (called with the first critic's parameters in place)."""
+        loss = self.loss
+        states = actor_output[: self.greedy_states]
+        action = states.get(loss.tensor_keys.action)
+        n, k = len(action), self.greedy_candidates
+        with torch.no_grad():
+            low, high = loss.min_action, loss.max_action
+            uniform = low + (high - low) * torch.rand(n, k, action.shape[-1], device=action.device)
+            candidates = torch.cat((action.detach()[:, None], uniform), 1)
+            inputs = [key for key in loss.qvalue_network.in_keys if key != loss.tensor_keys.action]
+            scored = states.select(*inputs).unsqueeze(1).expand(n, k + 1).reshape(-1)
+            scored.set(loss.tensor_keys.action, candidates.reshape(n * (k + 1), -1))
+            values = loss.qvalue_network(scored).get(loss.tensor_keys.state_action_value)
+            best = candidates[torch.arange(n), values.view(n, k + 1).argmax(1)]
+        return (action - best).pow(2).sum(-1).mean()
 
     def state_dict(self) -> dict[str, Any]:
         """Networks, targets, optimiser moments and the update count, for resuming a run."""

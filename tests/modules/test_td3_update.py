@@ -184,3 +184,28 @@ def test_a_critic_reads_entries_the_actor_does_not_at_both_ends_of_a_step():
     assert actor(plain.clone())["action"].shape == (64, 2)
     with pytest.raises(KeyError):
         update.loss.value_loss(plain)
+
+
+def test_the_greedy_actor_term_pulls_the_actor_to_the_critics_best_sampled_action():
+    update = make_update(greedy_weight=0.5, greedy_candidates=16, greedy_states=32)
+    loss = update.loss
+    batch = replay_batch()
+    torch.manual_seed(3)
+    ours = update.actor_loss(batch)
+    # the same candidates again: the first critic's best of them and of the actor's own action
+    torch.manual_seed(3)
+    states = loss.actor_network(batch.select(*loss.actor_network.in_keys))[:32]
+    action = states["action"].detach()
+    candidates = torch.cat((action[:, None], torch.rand(32, 16, 2) * 2 - 1), 1)
+    scored = states.select("observation", "goal").unsqueeze(1).expand(32, 17).reshape(-1)
+    scored["action"] = candidates.reshape(-1, 2)
+    with update._first_critic_params.to_module(loss.qvalue_network):
+        values = loss.qvalue_network(scored)["state_action_value"].view(32, 17).detach()
+    best = values.argmax(1)
+    assert (values[torch.arange(32), best] >= values[:, 0]).all()
+    gap = (action - candidates[torch.arange(32), best]).pow(2).sum(-1).mean()
+    torch.testing.assert_close(ours, loss.actor_loss(batch)[0] + 0.5 * gap)
+    ours.backward()  # the term trains the actor only
+    assert all(p.grad is None for p in loss.qvalue_network_params.values(True, True))
+    with pytest.raises(ValueError, match="greedy_weight must be >= 0"):
+        make_update(greedy_weight=-1.0)

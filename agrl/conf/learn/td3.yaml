@@ -62,6 +62,13 @@ critic_geodesic: false         # the MLP critics also see the distance through e
                                # in training only: the actor acts on its observation and the
                                # goal's code alone (asymmetric actor-critic, Pinto et al. 2018;
                                # not in the paper; needs env.waypoints)
+greedy_actor_weight: 0.0       # a second actor loss, this times the squared distance to the
+                               # first critic's best of greedy_actor_candidates uniform actions
+                               # and the actor's own, on greedy_actor_states states of each
+                               # batch: it leaves where the critic is flat round the actor's
+                               # action (Simmons-Edler et al. 2019; not in the paper; 0: off)
+greedy_actor_candidates: 32    # ... uniform actions per state
+greedy_actor_states: 256       # ... states per batch
 eval_every: 200000             # env steps between evaluations on the held-out targets
 eval_targets: 200              # held-out targets from env.sample_valid_goals (never the archive)
 eval_seed: 20240101            # their fixed seed: every run evaluates on the same targets
