@@ -40,6 +40,7 @@ from typing import Any
 
 import matplotlib.pyplot as plt
 import torch
+from matplotlib.ticker import EngFormatter
 from omegaconf import DictConfig, OmegaConf
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModule, TensorDictSequential
@@ -378,6 +379,7 @@ def _learning_curve(
     success_ax.legend(fontsize="small")
     for ax in (success_ax, distance_ax):
         ax.set_xlabel("env steps")
+        ax.xaxis.set_major_formatter(EngFormatter(sep=""))  # 400k, not 400000 run together
         ax.grid(alpha=0.3)
     fig.suptitle(title)
     save_figure(fig, path)
