@@ -57,7 +57,7 @@ class DiffDriveEnv(EnvBase):
         start: start pose ``(x, y, theta)``; defaults to the map's (see
             :class:`~agrl.envs.maps.OccupancyMap`).
         max_steps: episode length (truncation).
-        substeps: kinematic moves per step (each undone on collision).
+        substeps: kinematic moves per step (each undone on collision, see ``sticky_walls``).
         robot_radius: radius of the robot's disk.
         wheel_separation: distance between the wheels.
         max_wheel_speed: wheel travel per move at a command of 1.
@@ -66,6 +66,8 @@ class DiffDriveEnv(EnvBase):
         laser_range: maximal laser reading, in units.
         action: ``"wheels"`` (raw wheel commands; a step turns at most 0.25 rad) or ``"dv"``
             ((turn, speed); a step turns up to 0.79 rad on the spot).
+        sticky_walls: a move undone on collision keeps the heading as well (True, fastsim's
+            default and the paper's) or still makes its turn (False, not in the paper).
         device: where the tensors live.
         seed: seed of the env's generator (random actions).
     """
@@ -90,6 +92,7 @@ class DiffDriveEnv(EnvBase):
         laser_fov: float = 180.0,
         laser_range: float = 100.0,
         action: str = "wheels",
+        sticky_walls: bool = True,
         device: torch.device | str = "cpu",
         seed: int | None = None,
     ) -> None:
@@ -110,6 +113,7 @@ class DiffDriveEnv(EnvBase):
             max_wheel_speed=max_wheel_speed,
             substeps=substeps,
             action=action,
+            sticky_walls=sticky_walls,
         ).to(self.device)
         self.lasers = (
             RangeSensors(

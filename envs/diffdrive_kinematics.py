@@ -7,8 +7,11 @@ arithmetic.
 Per move (Euler, wheel radius 1, wheel commands ``v_l, v_r`` in units per move):
 ``theta += (v_r - v_l) / (2 * wheel_separation)``, then
 ``x += 0.5 (v_l + v_r) cos(theta)``, ``y += 0.5 (v_l + v_r) sin(theta)``.
-A move whose end point lies in a blocked cell of the clearance grid is undone (the whole pose
-is kept), as in the paper-era fastsim. One env step repeats the same command ``substeps`` times.
+A move whose end point lies in a blocked cell of the clearance grid is undone: the whole pose
+is kept, as in fastsim's default "sticky walls" (the paper's simulator), or, with
+``sticky_walls=False`` (fastsim's other mode, not in the paper), the position is kept and the
+turn is made, so a robot pressed against an obstacle can turn away while it pushes.
+One env step repeats the same command ``substeps`` times.
 
 Two action modes (:data:`ACTION_MODES`) map an action in ``[-1, 1]^2`` to wheel commands:
 
@@ -53,6 +56,8 @@ class DiffDriveKinematics:
         max_wheel_speed: wheel travel per move for a command of 1.
         substeps: moves per env step.
         action: how an action becomes wheel commands: ``wheels`` or ``dv`` (see the module).
+        sticky_walls: a blocked move keeps the heading too (True, fastsim's default) or
+            makes its turn (False).
     """
 
     def __init__(
@@ -62,6 +67,7 @@ class DiffDriveKinematics:
         max_wheel_speed: float = 1.0,
         substeps: int = 5,
         action: str = "wheels",
+        sticky_walls: bool = True,
     ) -> None:
         if action not in ACTION_MODES:
             raise ValueError(f"action must be one of {ACTION_MODES}, got {action!r}")
@@ -82,6 +88,7 @@ class DiffDriveKinematics:
         self.turn_scale = float(max_wheel_speed) / (2.0 * wheel_separation)
         self.substeps = int(substeps)
         self.action = action
+        self.sticky_walls = bool(sticky_walls)
 
     def to(self, device: torch.device | str) -> DiffDriveKinematics:
         """Moves the grid to ``device`` (in place) and returns self."""
@@ -115,7 +122,7 @@ class DiffDriveKinematics:
             free = self.free_flat[new_y.long() * self.width + new_x.long()]
             x = torch.where(free, new_x, x)
             y = torch.where(free, new_y, y)
-            theta = torch.where(free, new_theta, theta)
+            theta = torch.where(free, new_theta, theta) if self.sticky_walls else new_theta
         theta = torch.remainder(theta + math.pi, 2 * math.pi) - math.pi
         # Stacked along dim 0 and viewed as [N, 3]: the column-major layout keeps each
         # coordinate contiguous, which makes this stack and the next step's unbind cheap.

@@ -131,6 +131,7 @@ class _DiffDriveArguments:
     wheel_separation: float = _bounded(gt=0)
     max_wheel_speed: float = _bounded(gt=0, le=5)
     action: str = _choice(ACTION_MODES)
+    sticky_walls: bool = MISSING
     lasers: int = _bounded(ge=0)
     laser_fov: float = _bounded(gt=0, le=360)
     laser_range: float = _bounded(gt=0)

@@ -122,6 +122,24 @@ def test_a_robot_driving_into_a_wall_stops_at_it():
     assert 553.0 - 1.0 <= x < 554.0  # the wall pixel is x=564, radius 10
 
 
+@pytest.mark.parametrize("sticky_walls", [True, False])
+def test_a_blocked_move_keeps_the_heading_only_with_sticky_walls(sticky_walls):
+    env = DiffDriveEnv(num_envs=1, action="dv", sticky_walls=sticky_walls)
+    td = env.reset()
+    for _ in range(15):  # up to the wall at x=564, facing it
+        td["action"] = torch.tensor([[0.0, 1.0]])
+        td = env.step(td)["next"]
+    assert td["state"][0].tolist() == [552.0, 500.0, 0.0]  # the cell x in [553, 554) is blocked
+    td["action"] = torch.tensor([[0.1, 1.0]])  # a slight turn while pushing forward
+    x, _, heading = env.step(td)["next", "state"][0].tolist()
+    assert x < 553.0
+    full_turn = -5 * 0.1 * math.pi / 20.0  # five moves of the DV controller
+    if sticky_walls:  # the first move fits in the free cell; the four blocked ones do not turn
+        assert heading == pytest.approx(full_turn / 5, abs=1e-5)
+    else:
+        assert heading == pytest.approx(full_turn, abs=1e-5)
+
+
 def test_set_state_round_trip_and_partial_reset():
     env = DiffDriveEnv(num_envs=4)
     states = torch.tensor(

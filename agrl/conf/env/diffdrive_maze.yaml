@@ -14,6 +14,8 @@ max_wheel_speed: 1.0           # wheel travel per move at a command of 1
 action: dv                     # dv (the paper's robot: the authors' DV controller):
                                # (turn, speed), a step turns <= 0.79 rad on the spot |
                                # wheels: the (left, right) wheel commands (<= 0.25 rad)
+sticky_walls: true              # a move undone on collision keeps the heading too (fastsim's
+                               # default, the paper's) | false: it still turns (not in the paper)
 lasers: 0                      # range sensors appended to the observation (0: the paper's)
 laser_fov: 180.0               # degrees, centred on the heading
 laser_range: 100.0             # units
