@@ -36,8 +36,10 @@ run: $(STAMP)
 	$(VENV)/bin/agrl run experiment=dots_distill
 
 # The CPU benchmarks; bench/launchers.py needs the extras (make test-launchers installs them),
-# bench/gpu.py a CUDA device and bench/levers.py 20 minutes of training: run those by hand.
-CPU_BENCHES := $(filter-out bench/launchers.py bench/gpu.py bench/levers.py,$(wildcard bench/*.py))
+# bench/gpu.py a CUDA device, bench/levers.py 20 minutes of training and bench/critic_greedy.py
+# a trained run's directory: run those by hand.
+BY_HAND := bench/launchers.py bench/gpu.py bench/levers.py bench/critic_greedy.py
+CPU_BENCHES := $(filter-out $(BY_HAND),$(wildcard bench/*.py))
 
 bench: $(STAMP)
 	for f in $(CPU_BENCHES); do echo "== $$f"; $(PY) $$f || exit 1; done
