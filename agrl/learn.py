@@ -20,15 +20,19 @@ The recipe, top to bottom (every hyper-parameter is in ``agrl/conf/learn/td3.yam
    evaluated on held-out targets (:class:`~agrl.evaluate.Evaluator`; with ``env.waypoints``
    also following waypoints planned through the exploration archive), and every
    ``checkpoint_every`` the whole training state is checkpointed atomically, so
-   ``resume=true`` continues a killed run to the same numbers.
+   ``resume=true`` continues a killed run to the same numbers; with ``select_every``,
+   :class:`ActorSelection` keeps the actor that did best on validation targets of their own,
+   and that actor is the one evaluated, reported and saved at the end.
 
 Writes ``metrics.csv``, ``eval.json``, ``learning_curve.png``, ``trajectories.png``
 (and ``trajectories_waypoints.png``), ``checkpoints/`` and the final actor's parameters
-(``actor.pt``, a ``state_dict`` of the actor of :func:`~agrl.modules.make_td3_actor_critic`).
+(``actor.pt``, a ``state_dict`` of the actor of :func:`~agrl.modules.make_td3_actor_critic`;
+the selected one with ``select_every``).
 """
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import json
 import os
@@ -87,6 +91,7 @@ CURVE_FIGURE = "learning_curve.png"
 TRAJECTORY_FIGURE = "trajectories.png"
 WAYPOINT_FIGURE = "trajectories_waypoints.png"
 WAYPOINT_PREFIX = "eval_waypoints/"
+SELECT_PREFIX = "select/"
 METRIC_NAMES = (
     "env_steps",
     "updates",
@@ -351,7 +356,12 @@ def _mean_losses(losses: list) -> dict[str, float]:
 
 
 def _learning_curve(
-    path: Path, rows: list[dict[str, float]], title: str, ceiling: TargetReconstruction
+    path: Path,
+    rows: list[dict[str, float]],
+    title: str,
+    ceiling: TargetReconstruction,
+    selection: ActorSelection | None = None,
+    selected_success: float = 0.0,
 ) -> None:
     fig, (success_ax, distance_ax) = plt.subplots(1, 2, figsize=(11, 4.5))
     success_ax.axhline(
@@ -372,6 +382,11 @@ def _learning_curve(
             distance_ax.plot(
                 steps, values, marker=".", ls=style, color=colour, label=f"{stat}{label}"
             )
+    if selection is not None:
+        validated = list(zip(*selection.state["history"]))
+        success_ax.plot(*validated, ls="--", marker=".", color="C3", label="validation targets")
+        selected = selection.state["env_steps"], selected_success
+        success_ax.plot(*selected, marker="*", ms=14, ls="", color="C3", label="selected actor")
     success_ax.set_ylim(-0.02, 1.02)
     success_ax.set_ylabel("success on held-out targets")
     distance_ax.set_ylabel("final distance to the target")
@@ -571,24 +586,31 @@ class LearnEvaluation:
             drawn = evaluator.waypoints[:16]
             self.evaluations.append(("waypoints", follow, WAYPOINT_FIGURE, WAYPOINT_PREFIX, drawn))
 
-    def __call__(
-        self, actor: Any, progress: Progress, train: dict[str, float], sps: float
-    ) -> dict[str, EvalResult]:
-        """Evaluates ``actor``, records the results in ``progress`` and ``metrics.csv``."""
-        frames = progress.frames
-        results, metrics = {}, {}
-        for name, run, figure, prefix, waypoints in self.evaluations:
+    def evaluate(self, actor: Any, frames: int, label: str = "") -> dict[str, EvalResult]:
+        """Evaluates ``actor`` (trained for ``frames`` env steps) and draws its trajectories."""
+        results = {}
+        for name, run, figure, _, waypoints in self.evaluations:
             results[name], rollout = run(actor, frames)
-            metrics.update(results[name].as_metrics(prefix))
             save_trajectories_png(
                 self.run_dir / figure,
                 self.evaluator.base_env,
                 rollout["next", "achieved_goal"][:16],
                 goals=self.evaluator.targets[:16],
-                title=f"{name} evaluation at {frames} env steps: "
+                title=f"{name} evaluation{label} at {frames} env steps: "
                 f"success {results[name].success:.2f}",
                 waypoints=waypoints,
             )
+        return results
+
+    def __call__(
+        self, actor: Any, progress: Progress, train: dict[str, float], sps: float
+    ) -> dict[str, EvalResult]:
+        """Evaluates ``actor``, records the results in ``progress`` and ``metrics.csv``."""
+        frames = progress.frames
+        results = self.evaluate(actor, frames)
+        metrics = {}
+        for name, *_, prefix, _ in self.evaluations:
+            metrics.update(results[name].as_metrics(prefix))
         progress.results = {name: dataclasses.asdict(r) for name, r in results.items()}
         row = {"env_steps": frames, "updates": progress.updates, "seconds": progress.seconds}
         row.update({**metrics, **train, "charts/SPS": sps})
@@ -599,8 +621,82 @@ class LearnEvaluation:
         return results
 
 
+class ActorSelection:
+    """Keeps the actor that reaches most validation targets (model selection; not in the
+    paper).
+
+    Every ``learn.select_every`` env steps, and at the end, the actor is evaluated as the
+    held-out targets are (the target's code alone, from the fixed start), on
+    ``learn.eval_targets`` other valid targets drawn with ``learn.select_seed``; the actor with
+    the highest success there, ties broken by the lower median final distance, is kept. The
+    held-out targets never choose: they only measure the chosen actor.
+
+    Args:
+        cfg: the run config (``learn.select_every``, ``learn.select_seed``, and what
+            :class:`~agrl.evaluate.Evaluator` reads).
+        goal_model: the goal model the policy is conditioned through.
+        logger: streams the ``select/...`` metrics.
+
+    Raises:
+        ValueError: ``learn.select_seed`` equals ``learn.eval_seed``.
+    """
+
+    def __init__(self, cfg: DictConfig, goal_model: GoalModel, logger: Logger | None) -> None:
+        learn = cfg.learn
+        if learn.select_seed == learn.eval_seed:
+            raise ValueError(
+                f"learn.select_seed={learn.select_seed} equals learn.eval_seed: the validation "
+                "targets would be the held-out ones; choose another seed"
+            )
+        validation = copy.deepcopy(cfg)
+        validation.learn.eval_seed = learn.select_seed
+        # Building an env draws from torch's global stream: forked, so that the training
+        # draws the same numbers with validation as without.
+        with torch.random.fork_rng(devices=[]):
+            self.evaluator = Evaluator(validation, goal_model, waypoints=False)
+        self.every = int(learn.select_every)
+        self.logger = logger
+        self.state: dict[str, Any] = {
+            "next": self.every,
+            "score": None,
+            "env_steps": 0,
+            "actor": None,
+            "history": [],  # [env steps, validation success] of every validation
+        }
+
+    def __call__(self, actor: TensorDictModule, frames: int, last: bool) -> EvalResult | None:
+        """Validates ``actor`` when ``select_every`` steps have passed or at the ``last``
+        batch; keeps its parameters if it is the best so far."""
+        if frames < self.state["next"] and not last:
+            return None
+        while self.state["next"] <= frames:
+            self.state["next"] += self.every
+        result, _ = self.evaluator(actor, frames)
+        score = [result.success, -result.final_distance_median]
+        if self.state["score"] is None or score > self.state["score"]:
+            actor_state = {k: v.detach().clone() for k, v in actor.state_dict().items()}
+            self.state.update(score=score, env_steps=frames, actor=actor_state)
+        self.state["history"].append([frames, result.success])
+        log_metrics(self.logger, result.as_metrics(SELECT_PREFIX), step=frames)
+        return result
+
+    def summary(self) -> dict[str, float]:
+        """When the kept actor was trained, and its validation success and median."""
+        success, negative_median = self.state["score"]
+        return {
+            "env_steps": self.state["env_steps"],
+            "validation_success": success,
+            "validation_final_distance_median": -negative_median,
+        }
+
+
 def _training_state(
-    agent: Agent, collector: Collector, env: Any, guide: Any, progress: Progress
+    agent: Agent,
+    collector: Collector,
+    env: Any,
+    guide: Any,
+    selection: ActorSelection | None,
+    progress: Progress,
 ) -> dict[str, Any]:
     """Everything a checkpoint holds besides the replay buffer."""
     state = {
@@ -615,11 +711,18 @@ def _training_state(
         state["cuda_rng"] = torch.cuda.get_rng_state(env.device)
     if guide is not None:
         state["guide_rng"] = guide.rng_state()
+    if selection is not None:
+        state["selection"] = selection.state
     return state
 
 
 def _restore(
-    state: dict[str, Any], agent: Agent, collector: Collector, env: Any, guide: Any
+    state: dict[str, Any],
+    agent: Agent,
+    collector: Collector,
+    env: Any,
+    guide: Any,
+    selection: ActorSelection | None,
 ) -> Progress:
     """Puts a checkpoint's state back into the parts and returns its progress."""
     agent.update.load_state_dict(state["update"])
@@ -631,6 +734,8 @@ def _restore(
         torch.cuda.set_rng_state(state["cuda_rng"], env.device)
     if guide is not None:
         guide.set_rng_state(state["guide_rng"])
+    if selection is not None and "selection" in state:
+        selection.state = state["selection"]
     return Progress(**state["progress"])
 
 
@@ -640,22 +745,37 @@ def _write_outputs(
     logger: Logger | None,
     agent: Agent,
     evaluation: LearnEvaluation,
+    selection: ActorSelection | None,
     progress: Progress,
 ) -> EvalResult:
-    """``eval.json`` (from the last evaluation), ``actor.pt`` and the learning curve."""
+    """``eval.json`` (from the last evaluation, or of the selected actor), ``actor.pt`` and
+    the learning curve."""
     # From the last evaluation, which a run killed after its last checkpoint made before.
     results = {name: EvalResult(**values) for name, values in progress.results.items()}
     if not results:
         raise ValueError("learn.env_steps is smaller than one batch: nothing was trained")
+    if selection is not None:
+        agent.actor.load_state_dict(selection.state["actor"])
+        chosen = selection.summary()
+        results = evaluation.evaluate(agent.actor, chosen["env_steps"], " of the selected actor")
     reconstruction = evaluation.evaluator.reconstruction
     summary = dataclasses.asdict(results["direct"])
     if "waypoints" in results:
         summary["waypoints"] = dataclasses.asdict(results["waypoints"])
+    if selection is not None:
+        summary["selected"] = selection.summary()
     summary["target_reconstruction"] = dataclasses.asdict(reconstruction)
     write_json(run_dir / EVAL_JSON, summary)
     write_torch(run_dir / ACTOR_FILE, agent.actor.state_dict())
     title = f"{cfg.goal_space.kind} goals, {cfg.reward} reward"
-    _learning_curve(run_dir / CURVE_FIGURE, progress.rows, title, reconstruction)
+    _learning_curve(
+        run_dir / CURVE_FIGURE,
+        progress.rows,
+        title,
+        reconstruction,
+        selection,
+        results["direct"].success,
+    )
     figures = [CURVE_FIGURE, TRAJECTORY_FIGURE]
     figures += [WAYPOINT_FIGURE] if "waypoints" in results else []
     log_figures(logger, [run_dir / f for f in figures])
@@ -682,10 +802,11 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
     buffer, stored_keys = make_buffer(cfg, env, loss_keys, reward_keys)
     collector, guide = make_collector(cfg, env, agent.policy, archive)
     evaluation = LearnEvaluation(cfg, goal_model, archive, run_dir, logger)
+    selection = ActorSelection(cfg, goal_model, logger) if learn.select_every else None
     checkpointer = Checkpointer(run_dir)
     progress = Progress(next_eval=learn.eval_every, next_checkpoint=learn.checkpoint_every)
     if cfg.resume and checkpointer.exists():
-        progress = _restore(checkpointer.load(buffer), agent, collector, env, guide)
+        progress = _restore(checkpointer.load(buffer), agent, collector, env, guide, selection)
 
     bar = progress_bar(
         total=learn.env_steps, initial=progress.frames, desc="learn", unit="step", mininterval=1.0
@@ -726,12 +847,14 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
                 {f"{name}_success": f"{r.success:.2f}" for name, r in results.items()},
                 median=f"{results['direct'].final_distance_median:.1f}",
             )
+        if selection is not None:
+            selection(agent.actor, progress.frames, last=progress.frames >= learn.env_steps)
         if progress.frames >= progress.next_checkpoint:
-            state = _training_state(agent, collector, env, guide, progress)
+            state = _training_state(agent, collector, env, guide, selection, progress)
             checkpointer.save(state, buffer, progress.frames)
             progress.next_checkpoint += learn.checkpoint_every
         bar.update(progress.frames - bar.n)
         tic = time.perf_counter()
     bar.close()
     collector.shutdown()
-    return _write_outputs(cfg, run_dir, logger, agent, evaluation, progress)
+    return _write_outputs(cfg, run_dir, logger, agent, evaluation, selection, progress)

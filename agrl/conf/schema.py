@@ -309,6 +309,8 @@ class LearnConfig:
     eval_seed: int = _bounded(ge=0)
     success_threshold: float = _bounded(gt=0)
     checkpoint_every: int = _bounded(ge=1)
+    select_every: int = _bounded(ge=0)
+    select_seed: int = _bounded(ge=0)
 
 
 @dataclass

@@ -493,3 +493,55 @@ def test_learning_with_the_other_critics_runs_and_resumes(
     revive()
     cfg.resume = True
     assert run_learn(cfg, run_dir).env_steps == 2880
+
+
+class _Scalars:
+    """A logger that keeps what it is given."""
+
+    def __init__(self) -> None:
+        self.logged: list[tuple[str, float, int]] = []
+
+    def log_scalar(self, name: str, value: float, step: int) -> None:
+        self.logged.append((name, value, step))
+
+
+def test_the_actor_best_on_the_validation_targets_is_the_one_reported_and_saved(
+    room_run, open_room, compose_config, tmp_path
+):
+    from agrl import learn
+
+    budget = ["learn.env_steps=2880", "learn.updates_per_step=0.5", "learn.eval_every=1920"]
+    plain = _copy(room_run, tmp_path / "plain")
+    run_learn(compose_config(*open_room, *budget), plain)
+    run_dir = _copy(room_run, tmp_path / "selected")
+    cfg = compose_config(*open_room, *budget, "learn.select_every=960")
+    scalars = _Scalars()
+    result = run_learn(cfg, run_dir, logger=scalars)
+
+    # validating draws nothing from the training's random streams: the same run otherwise
+    rows, plain_rows = read_csv(run_dir / "metrics.csv"), read_csv(plain / "metrics.csv")
+    deterministic = [k for k in rows[0] if k not in ("seconds", "charts/SPS")]
+    assert [[r[k] for k in deterministic] for r in rows] == [
+        [r[k] for k in deterministic] for r in plain_rows
+    ]
+    validation = {step: value for name, value, step in scalars.logged if name == "select/success"}
+    assert sorted(validation) == [960, 1920, 2880]
+    assert len(set(validation.values())) > 1  # the actor changed: there was something to choose
+    chosen = json.loads((run_dir / "eval.json").read_text())["selected"]
+    assert chosen["validation_success"] == max(validation.values())
+    assert validation[chosen["env_steps"]] == chosen["validation_success"]
+    assert (run_dir / "learning_curve.png").stat().st_size > 10_000
+    # actor.pt is the chosen actor, and the reported result is its on the held-out targets
+    goal_model = load_goal_model(run_dir / "goal_model.pt")
+    env = learn.make_train_env(cfg, goal_model, CellArchive.load(run_dir / "archive"))
+    actor, _ = learn.make_actor_critic(cfg, env)
+    actor.load_state_dict(torch.load(run_dir / "actor.pt"))
+    assert Evaluator(cfg, goal_model, waypoints=False)(actor, 0)[0].success == result.success
+    selection = learn.ActorSelection(cfg, goal_model, None)
+    assert selection.evaluator(actor, 0)[0].success == chosen["validation_success"]
+    held_out = Evaluator(cfg, goal_model, waypoints=False).targets
+    assert not torch.equal(selection.evaluator.targets, held_out)
+
+    cfg.learn.select_seed = cfg.learn.eval_seed
+    with pytest.raises(ValueError, match="select_seed=20240101 equals learn.eval_seed"):
+        learn.ActorSelection(cfg, goal_model, None)

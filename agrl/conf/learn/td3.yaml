@@ -74,3 +74,8 @@ eval_targets: 200              # held-out targets from env.sample_valid_goals (n
 eval_seed: 20240101            # their fixed seed: every run evaluates on the same targets
 success_threshold: ${env.success_threshold}  # final distance counted as success
 checkpoint_every: 400000       # env steps between atomic checkpoints (resume=true continues)
+select_every: 0                # env steps between evaluations on validation targets of their
+                               # own; the actor that did best there (and at the end) is the one
+                               # evaluated, reported and saved (model selection; not in the
+                               # paper; 0: the last actor)
+select_seed: 20240202          # ... their seed (not eval_seed: the held-out targets only measure)
