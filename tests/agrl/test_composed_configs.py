@@ -43,7 +43,7 @@ RUNS: dict[str, list[str]] = {  # name -> overrides of agrl's config
         for env in ENVS
         for space in ("vae", "vqvae", "joint")
     },
-    **{f"experiment={e}": [f"experiment={e}"] for e in ("paper", "original")},
+    **{f"experiment={e}": [f"experiment={e}"] for e in ("paper", "original", "direct")},
     **{f"experiment={e}_arm": [f"experiment={e}_arm"] for e in ("paper", "original")},
     **{
         f"experiment=[{space},{e}]": [f"experiment=[{space},{e}]"]
