@@ -468,6 +468,12 @@ class Agent:
     policy: TensorDictSequential
     update: TD3Update
 
+    @property
+    def evaluated_actor(self) -> TensorDictModule:
+        """The actor that is evaluated, selected and saved: the moving average of the
+        actor's weights with ``learn.actor_average``, else the actor."""
+        return self.update.averaged_actor
+
 
 def make_train_env(cfg: DictConfig, goal_model: GoalModel, archive: CellArchive | None) -> Any:
     """The training env: ``learn.num_envs`` robots with the goal transform drawing each
@@ -529,6 +535,7 @@ def make_agent(cfg: DictConfig, env: Any, goal_model: GoalModel) -> Agent:
         greedy_weight=learn.greedy_actor_weight,
         greedy_candidates=learn.greedy_actor_candidates,
         greedy_states=learn.greedy_actor_states,
+        actor_average=learn.actor_average,
     )
     return Agent(actor, critic, policy, update)
 
@@ -755,9 +762,10 @@ def _write_outputs(
     if not results:
         raise ValueError("learn.env_steps is smaller than one batch: nothing was trained")
     if selection is not None:
-        agent.actor.load_state_dict(selection.state["actor"])
+        actor = agent.evaluated_actor
+        actor.load_state_dict(selection.state["actor"])
         chosen = selection.summary()
-        results = evaluation.evaluate(agent.actor, chosen["env_steps"], " of the selected actor")
+        results = evaluation.evaluate(actor, chosen["env_steps"], " of the selected actor")
     reconstruction = evaluation.evaluator.reconstruction
     summary = dataclasses.asdict(results["direct"])
     if "waypoints" in results:
@@ -766,7 +774,7 @@ def _write_outputs(
         summary["selected"] = selection.summary()
     summary["target_reconstruction"] = dataclasses.asdict(reconstruction)
     write_json(run_dir / EVAL_JSON, summary)
-    write_torch(run_dir / ACTOR_FILE, agent.actor.state_dict())
+    write_torch(run_dir / ACTOR_FILE, agent.evaluated_actor.state_dict())
     title = f"{cfg.goal_space.kind} goals, {cfg.reward} reward"
     _learning_curve(
         run_dir / CURVE_FIGURE,
@@ -841,14 +849,15 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
         sps = batch.numel() / elapsed
         log_metrics(logger, {**train, "charts/SPS": sps}, step=progress.frames)
         if progress.frames >= progress.next_eval or progress.frames >= learn.env_steps:
-            results = evaluation(agent.actor, progress, train, sps)
+            results = evaluation(agent.evaluated_actor, progress, train, sps)
             progress.next_eval += learn.eval_every
             bar.set_postfix(
                 {f"{name}_success": f"{r.success:.2f}" for name, r in results.items()},
                 median=f"{results['direct'].final_distance_median:.1f}",
             )
         if selection is not None:
-            selection(agent.actor, progress.frames, last=progress.frames >= learn.env_steps)
+            last = progress.frames >= learn.env_steps
+            selection(agent.evaluated_actor, progress.frames, last=last)
         if progress.frames >= progress.next_checkpoint:
             state = _training_state(agent, collector, env, guide, selection, progress)
             checkpointer.save(state, buffer, progress.frames)

@@ -14,6 +14,7 @@ from typing import Any
 import torch
 from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModule, TensorDictSequential
+from torch.optim.swa_utils import AveragedModel, get_ema_multi_avg_fn
 from torchrl.data import TensorSpec
 from torchrl.objectives import SoftUpdate, TD3Loss
 
@@ -74,10 +75,16 @@ class TD3Update:
             pushing against an obstacle moves nowhere whatever it turns), it never leaves.
         greedy_candidates: uniform actions drawn per state for that term.
         greedy_states: states of each batch it is computed on.
+        actor_average: decay of an exponential moving average of the actor's weights,
+            updated after every actor step (0: none). The average (:attr:`averaged_actor`)
+            is a policy of its own that the updates never act through: where the actor
+            swings between good and poor policies as it follows a changing critic, the
+            average of its recent weights swings less (weight averaging, Nikishin et al.,
+            2018).
 
     Raises:
-        ValueError: ``policy_delay < 1``, an unknown ``loss_function`` or an unbounded
-            action spec.
+        ValueError: ``policy_delay < 1``, an unknown ``loss_function``, ``actor_average``
+            outside [0, 1) or an unbounded action spec.
 
     Example:
         >>> import torch
@@ -118,6 +125,7 @@ class TD3Update:
         greedy_weight: float = 0.0,
         greedy_candidates: int = 32,
         greedy_states: int = 256,
+        actor_average: float = 0.0,
     ) -> None:
         if isinstance(policy_delay, bool) or not isinstance(policy_delay, int) or policy_delay < 1:
             raise ValueError(f"policy_delay must be an int >= 1, got {policy_delay!r}")
@@ -125,6 +133,16 @@ class TD3Update:
             raise ValueError(
                 f"loss_function must be one of {LOSS_FUNCTIONS}, got {loss_function!r}"
             )
+        if not 0.0 <= actor_average < 1.0:
+            raise ValueError(f"actor_average must be in [0, 1), got {actor_average!r}")
+        self.actor = actor
+        self._average = (
+            AveragedModel(actor, multi_avg_fn=get_ema_multi_avg_fn(actor_average)).requires_grad_(
+                False
+            )
+            if actor_average
+            else None
+        )
         critic_only = [
             key for key in critic.in_keys if key not in actor.in_keys and key not in actor.out_keys
         ]
@@ -185,8 +203,16 @@ class TD3Update:
             self.actor_optimizer.step()
             self.actor_optimizer.zero_grad(set_to_none=True)
             self.target_update.step()
+            if self._average is not None:
+                self._average.update_parameters(self.actor)
             metrics["loss_actor"] = loss_actor.detach()
         return TensorDict(metrics)
+
+    @property
+    def averaged_actor(self) -> TensorDictModule:
+        """The moving average of the actor's weights (the actor itself when
+        ``actor_average`` is 0), an actor of the same modules and keys."""
+        return self.actor if self._average is None else self._average.module
 
     def critic_step(self, batch: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor]:
         """One Adam step of the twin critics on ``TD3Loss.value_loss`` (no actor step).
@@ -236,12 +262,15 @@ class TD3Update:
 
     def state_dict(self) -> dict[str, Any]:
         """Networks, targets, optimiser moments and the update count, for resuming a run."""
-        return {
+        state = {
             "loss": self.loss.state_dict(),
             "actor_optimizer": self.actor_optimizer.state_dict(),
             "critic_optimizer": self.critic_optimizer.state_dict(),
             "num_updates": self.num_updates,
         }
+        if self._average is not None:
+            state["averaged_actor"] = self._average.state_dict()
+        return state
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Restores what :meth:`state_dict` saved."""
@@ -249,3 +278,5 @@ class TD3Update:
         self.actor_optimizer.load_state_dict(state["actor_optimizer"])
         self.critic_optimizer.load_state_dict(state["critic_optimizer"])
         self.num_updates = int(state["num_updates"])
+        if self._average is not None:
+            self._average.load_state_dict(state["averaged_actor"])

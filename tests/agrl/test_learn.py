@@ -545,3 +545,33 @@ def test_the_actor_best_on_the_validation_targets_is_the_one_reported_and_saved(
     cfg.learn.select_seed = cfg.learn.eval_seed
     with pytest.raises(ValueError, match="select_seed=20240101 equals learn.eval_seed"):
         learn.ActorSelection(cfg, goal_model, None)
+
+
+def test_the_averaged_actor_is_the_one_evaluated_and_saved_and_training_is_unchanged(
+    room_run, open_room, compose_config, tmp_path
+):
+    from agrl import learn
+
+    budget = ["learn.env_steps=2880", "learn.updates_per_step=0.5", "learn.eval_every=2880"]
+    budget += ["learn.checkpoint_every=2880"]
+    plain = _copy(room_run, tmp_path / "plain")
+    run_learn(compose_config(*open_room, *budget), plain)
+    run_dir = _copy(room_run, tmp_path / "averaged")
+    cfg = compose_config(*open_room, *budget, "learn.actor_average=0.9")
+    result = run_learn(cfg, run_dir)
+
+    train = [k for k in read_csv(run_dir / "metrics.csv")[0] if k.startswith("train/")]
+    rows, plain_rows = read_csv(run_dir / "metrics.csv"), read_csv(plain / "metrics.csv")
+    assert [[r[k] for k in train] for r in rows] == [[r[k] for k in train] for r in plain_rows]
+    saved = torch.load(run_dir / "actor.pt")
+    state = torch.load(run_dir / "checkpoints" / "last" / "state.pt", weights_only=False)
+    average = {k.removeprefix("module."): v for k, v in state["update"]["averaged_actor"].items()}
+    assert all(torch.equal(v, average[k]) for k, v in saved.items())
+    assert not all(
+        torch.equal(v, t) for v, t in zip(saved.values(), torch.load(plain / "actor.pt").values())
+    )
+    goal_model = load_goal_model(run_dir / "goal_model.pt")
+    env = learn.make_train_env(cfg, goal_model, CellArchive.load(run_dir / "archive"))
+    actor, _ = learn.make_actor_critic(cfg, env)
+    actor.load_state_dict(saved)
+    assert Evaluator(cfg, goal_model, waypoints=False)(actor, 0)[0].success == result.success

@@ -209,3 +209,36 @@ def test_the_greedy_actor_term_pulls_the_actor_to_the_critics_best_sampled_actio
     assert all(p.grad is None for p in loss.qvalue_network_params.values(True, True))
     with pytest.raises(ValueError, match="greedy_weight must be >= 0"):
         make_update(greedy_weight=-1.0)
+
+
+def test_the_averaged_actor_is_a_moving_average_of_the_actor_after_each_actor_step():
+    batch = replay_batch()
+    plain = make_update()
+    assert plain.averaged_actor is plain.actor  # no average: the actor itself
+    update = make_update(actor_average=0.75)
+    actor, averaged = update.actor, update.averaged_actor
+    expected = None
+    for call in range(1, 7):
+        update(batch)
+        if call % 2 == 0:  # an actor step: the average takes a quarter of the new weights
+            weights = torch.cat([p.detach().flatten() for p in actor.parameters()])
+            expected = weights if expected is None else 0.75 * expected + 0.25 * weights
+    got = torch.cat([p.flatten() for p in averaged.parameters()])
+    assert torch.allclose(got, expected) and not torch.allclose(got, weights)
+    assert not any(p.requires_grad for p in averaged.parameters())
+    assert averaged(batch.clone())["action"].shape == batch["action"].shape
+
+    checkpoint = io.BytesIO()
+    torch.save(update.state_dict(), checkpoint)
+    checkpoint.seek(0)
+    resumed = make_update(actor_average=0.75)
+    resumed.load_state_dict(torch.load(checkpoint))
+    for continued in (update, resumed):
+        torch.manual_seed(1)  # the same target-policy noise
+        continued(batch), continued(batch)
+    assert torch.equal(
+        torch.cat([p.flatten() for p in update.averaged_actor.parameters()]),
+        torch.cat([p.flatten() for p in resumed.averaged_actor.parameters()]),
+    )
+    with pytest.raises(ValueError, match="actor_average must be in"):
+        make_update(actor_average=1.0)

@@ -69,6 +69,10 @@ greedy_actor_weight: 0.0       # a second actor loss, this times the squared dis
                                # action (Simmons-Edler et al. 2019; not in the paper; 0: off)
 greedy_actor_candidates: 32    # ... uniform actions per state
 greedy_actor_states: 256       # ... states per batch
+actor_average: 0.0             # decay of a moving average of the actor's weights, updated after
+                               # every actor step; the average is the actor evaluated, selected
+                               # and saved, the actor itself still explores and is trained
+                               # (weight averaging, Nikishin et al. 2018; not in the paper; 0: off)
 eval_every: 200000             # env steps between evaluations on the held-out targets
 eval_targets: 200              # held-out targets from env.sample_valid_goals (never the archive)
 eval_seed: 20240101            # their fixed seed: every run evaluates on the same targets
