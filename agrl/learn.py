@@ -510,8 +510,14 @@ def make_actor_critic(cfg: DictConfig, env: Any) -> tuple[TensorDictModule, Tens
 def make_agent(cfg: DictConfig, env: Any, goal_model: GoalModel) -> Agent:
     """The actor-critic of ``learn.actor_hidden``/``critic_hidden``, its exploration noise
     (``learn.exploration_sigma`` annealed to ``exploration_sigma_end`` over the run) and
-    TorchRL's TD3 loss with its optimisers."""
+    TorchRL's TD3 loss with its optimisers (the actor's rate annealed to
+    ``learn.actor_lr_end`` over the run's actor steps when set)."""
     learn = cfg.learn
+    if learn.actor_lr_end is not None and learn.actor_lr_end > learn.actor_lr:
+        raise ValueError(
+            f"learn.actor_lr_end={learn.actor_lr_end} anneals the actor's rate down: it must "
+            f"be at most learn.actor_lr={learn.actor_lr}"
+        )
     actor, critic = make_actor_critic(cfg, env)
     policy = make_exploration_policy(
         actor,
@@ -536,8 +542,21 @@ def make_agent(cfg: DictConfig, env: Any, goal_model: GoalModel) -> Agent:
         greedy_candidates=learn.greedy_actor_candidates,
         greedy_states=learn.greedy_actor_states,
         actor_average=learn.actor_average,
+        actor_lr_end=learn.actor_lr_end,
+        actor_lr_steps=max(1, actor_steps(cfg, env)),
     )
     return Agent(actor, critic, policy, update)
+
+
+def actor_steps(cfg: DictConfig, env: Any) -> int:
+    """The actor steps of the whole budget: ``updates_per_step`` x frames after every batch
+    past ``learn.warmup_frames``, one actor step per ``policy_delay`` updates."""
+    learn = cfg.learn
+    frames_per_batch = learn.num_envs * env.base_env.max_steps
+    batches = -(-learn.env_steps // frames_per_batch)
+    warm = min(batches, learn.warmup_frames // frames_per_batch)
+    updates = (batches - warm) * round(learn.updates_per_step * frames_per_batch)
+    return updates // learn.policy_delay
 
 
 def make_collector(

@@ -292,6 +292,7 @@ class LearnConfig:
     policy_delay: int = _bounded(ge=1)
     loss_function: str = _choice(LOSS_FUNCTIONS)
     actor_lr: float = _bounded(gt=0)
+    actor_lr_end: float | None = _bounded(gt=0)
     critic_lr: float = _bounded(gt=0)
     exploration_sigma: float = _bounded(ge=0)
     exploration_sigma_end: float = _bounded(ge=0)

@@ -81,10 +81,17 @@ class TD3Update:
             swings between good and poor policies as it follows a changing critic, the
             average of its recent weights swings less (weight averaging, Nikishin et al.,
             2018).
+        actor_lr_end: the actor's learning rate after ``actor_lr_steps`` actor steps,
+            reached linearly from ``actor_lr`` (torch's ``LinearLR``) and held
+            after (None: constant). Adam's steps are about ``lr`` in size whatever the
+            gradient, so a smaller rate late keeps an actor that follows a changing critic
+            from drifting as far between two evaluations.
+        actor_lr_steps: actor steps over which the rate goes to ``actor_lr_end``.
 
     Raises:
         ValueError: ``policy_delay < 1``, an unknown ``loss_function``, ``actor_average``
-            outside [0, 1) or an unbounded action spec.
+            outside [0, 1), ``actor_lr_end`` not in (0, ``actor_lr``] or ``actor_lr_steps``
+            < 1 with it, or an unbounded action spec.
 
     Example:
         >>> import torch
@@ -126,6 +133,8 @@ class TD3Update:
         greedy_candidates: int = 32,
         greedy_states: int = 256,
         actor_average: float = 0.0,
+        actor_lr_end: float | None = None,
+        actor_lr_steps: int = 1,
     ) -> None:
         if isinstance(policy_delay, bool) or not isinstance(policy_delay, int) or policy_delay < 1:
             raise ValueError(f"policy_delay must be an int >= 1, got {policy_delay!r}")
@@ -168,6 +177,19 @@ class TD3Update:
         self.actor_optimizer = torch.optim.Adam(
             self.loss.actor_network_params.values(True, True), lr=actor_lr, fused=True
         )
+        self._actor_lr_schedule = None
+        if actor_lr_end is not None:
+            if not 0.0 < actor_lr_end <= actor_lr or actor_lr_steps < 1:
+                raise ValueError(
+                    f"actor_lr_end must be in (0, actor_lr={actor_lr!r}] and actor_lr_steps "
+                    f">= 1, got {actor_lr_end!r}, {actor_lr_steps!r}"
+                )
+            self._actor_lr_schedule = torch.optim.lr_scheduler.LinearLR(
+                self.actor_optimizer,
+                start_factor=1.0,
+                end_factor=actor_lr_end / actor_lr,
+                total_iters=actor_lr_steps,
+            )
         # Detached views of the first critic's parameters: they share storage with the
         # trained ones, so they follow every optimiser step without being rebuilt per call.
         self._first_critic_params = self.loss.qvalue_network_params[0].detach()
@@ -202,6 +224,8 @@ class TD3Update:
             loss_actor.backward()
             self.actor_optimizer.step()
             self.actor_optimizer.zero_grad(set_to_none=True)
+            if self._actor_lr_schedule is not None:
+                self._actor_lr_schedule.step()
             self.target_update.step()
             if self._average is not None:
                 self._average.update_parameters(self.actor)
@@ -270,6 +294,8 @@ class TD3Update:
         }
         if self._average is not None:
             state["averaged_actor"] = self._average.state_dict()
+        if self._actor_lr_schedule is not None:
+            state["actor_lr_schedule"] = self._actor_lr_schedule.state_dict()
         return state
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -280,3 +306,5 @@ class TD3Update:
         self.num_updates = int(state["num_updates"])
         if self._average is not None:
             self._average.load_state_dict(state["averaged_actor"])
+        if self._actor_lr_schedule is not None:
+            self._actor_lr_schedule.load_state_dict(state["actor_lr_schedule"])

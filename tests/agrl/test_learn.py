@@ -505,16 +505,27 @@ class _Scalars:
         self.logged.append((name, value, step))
 
 
+SHORT = ["learn.env_steps=2880", "learn.updates_per_step=0.5", "learn.eval_every=960"]
+SHORT += ["learn.checkpoint_every=2880"]
+
+
+@pytest.fixture(scope="module")
+def short_run(room_run, open_room, compose_config, tmp_path_factory):
+    """A short run of the room's recipe: what the runs that only add a way of choosing or
+    averaging the reported actor must train exactly as."""
+    run_dir = _copy(room_run, tmp_path_factory.mktemp("short"))
+    run_learn(compose_config(*open_room, *SHORT), run_dir)
+    return run_dir
+
+
 def test_the_actor_best_on_the_validation_targets_is_the_one_reported_and_saved(
-    room_run, open_room, compose_config, tmp_path
+    short_run, room_run, open_room, compose_config, tmp_path
 ):
     from agrl import learn
 
-    budget = ["learn.env_steps=2880", "learn.updates_per_step=0.5", "learn.eval_every=1920"]
-    plain = _copy(room_run, tmp_path / "plain")
-    run_learn(compose_config(*open_room, *budget), plain)
+    plain = short_run
     run_dir = _copy(room_run, tmp_path / "selected")
-    cfg = compose_config(*open_room, *budget, "learn.select_every=960")
+    cfg = compose_config(*open_room, *SHORT, "learn.select_every=960")
     scalars = _Scalars()
     result = run_learn(cfg, run_dir, logger=scalars)
 
@@ -548,16 +559,13 @@ def test_the_actor_best_on_the_validation_targets_is_the_one_reported_and_saved(
 
 
 def test_the_averaged_actor_is_the_one_evaluated_and_saved_and_training_is_unchanged(
-    room_run, open_room, compose_config, tmp_path
+    short_run, room_run, open_room, compose_config, tmp_path
 ):
     from agrl import learn
 
-    budget = ["learn.env_steps=2880", "learn.updates_per_step=0.5", "learn.eval_every=2880"]
-    budget += ["learn.checkpoint_every=2880"]
-    plain = _copy(room_run, tmp_path / "plain")
-    run_learn(compose_config(*open_room, *budget), plain)
+    plain = short_run
     run_dir = _copy(room_run, tmp_path / "averaged")
-    cfg = compose_config(*open_room, *budget, "learn.actor_average=0.9")
+    cfg = compose_config(*open_room, *SHORT, "learn.actor_average=0.9")
     result = run_learn(cfg, run_dir)
 
     train = [k for k in read_csv(run_dir / "metrics.csv")[0] if k.startswith("train/")]
@@ -575,3 +583,12 @@ def test_the_averaged_actor_is_the_one_evaluated_and_saved_and_training_is_uncha
     actor, _ = learn.make_actor_critic(cfg, env)
     actor.load_state_dict(saved)
     assert Evaluator(cfg, goal_model, waypoints=False)(actor, 0)[0].success == result.success
+
+    # learn.actor_lr_end anneals over the actor steps that such a run takes
+    steps = learn.actor_steps(cfg, env)
+    assert steps * cfg.learn.policy_delay == int(float(rows[-1]["updates"])) > 0
+    cfg.learn.actor_lr_end = 1e-4
+    assert learn.make_agent(cfg, env, goal_model).update._actor_lr_schedule.total_iters == steps
+    cfg.learn.actor_lr_end = 1.0
+    with pytest.raises(ValueError, match="learn.actor_lr_end=1.0 anneals the actor's rate down"):
+        learn.make_agent(cfg, env, goal_model)

@@ -242,3 +242,24 @@ def test_the_averaged_actor_is_a_moving_average_of_the_actor_after_each_actor_st
     )
     with pytest.raises(ValueError, match="actor_average must be in"):
         make_update(actor_average=1.0)
+
+
+def test_the_actor_rate_falls_linearly_to_its_end_over_its_steps_and_resumes():
+    batch = replay_batch()
+    update = make_update(actor_lr=1e-3, actor_lr_end=2e-4, actor_lr_steps=4)
+    rates = []
+    for _ in range(12):  # six actor steps: four of annealing, then the end rate held
+        update(batch)
+        rates.append(update.actor_optimizer.param_groups[0]["lr"])
+    assert rates[::2] == pytest.approx([1e-3, 8e-4, 6e-4, 4e-4, 2e-4, 2e-4])
+    assert update.critic_optimizer.param_groups[0]["lr"] == 1e-3  # the critics' rate stays
+
+    checkpoint = io.BytesIO()
+    torch.save(update.state_dict(), checkpoint)
+    checkpoint.seek(0)
+    resumed = make_update(actor_lr=1e-3, actor_lr_end=2e-4, actor_lr_steps=4)
+    resumed.load_state_dict(torch.load(checkpoint))
+    resumed(batch), resumed(batch)
+    assert resumed.actor_optimizer.param_groups[0]["lr"] == pytest.approx(2e-4)
+    with pytest.raises(ValueError, match="actor_lr_end must be in"):
+        make_update(actor_lr=1e-3, actor_lr_end=2e-3)

@@ -46,6 +46,8 @@ noise_clip: 0.5                # ... and its clip
 policy_delay: 2                # critic steps per actor step
 loss_function: l2              # critic regression loss: l2 (the original TD3) | smooth_l1 | l1
 actor_lr: 1.0e-3
+actor_lr_end: null             # the actor's rate annealed linearly to this over the budget's
+                               # actor steps (not in the paper; null: constant)
 critic_lr: 1.0e-3
 exploration_sigma: 0.3         # std of the Gaussian exploration noise at the start ...
 exploration_sigma_end: 0.1     # ... annealed linearly to this over the budget
