@@ -5,10 +5,15 @@
 # authors' code; each is measured in docs/experiments.md.
 #   agrl run experiment=direct   (the paper's robot, whose walls keep the whole pose:
 #                                 env.sticky_walls=true)
+#   agrl run 'experiment=[maze,direct]'   (and alley: the corridor maps, with a 2-D goal space)
 defaults:
   - original
   - _self_
 
+goal_space:
+  model:
+    latent_dim: 2              # dots' default; on the corridor maps the authors' 1-D latent
+                               # decodes only half of the alley's targets to within reach
 env:
   robot_frame_goal: true       # the decoded goal also in the robot's frame
   lasers: 16                   # range sensors in the observation
