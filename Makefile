@@ -33,7 +33,7 @@ test-launchers: $(LAUNCHERS_STAMP)
 	$(PY) -m pytest -q -m launchers tests/agrl/test_launchers.py
 
 run: $(STAMP)
-	$(VENV)/bin/agrl run experiment=dots_distill
+	$(VENV)/bin/agrl run experiment=direct_distill
 
 # The CPU benchmarks; bench/launchers.py needs the extras (make test-launchers installs them),
 # bench/gpu.py a CUDA device, bench/levers.py 20 minutes of training and bench/critic_greedy.py

@@ -2,10 +2,10 @@
 
 Stages: ``explore``, ``discover``, ``learn``, ``distill`` (after ``learn``: the waypoint agent
 taught to a policy given only the target), ``run`` (the stages of ``run_stages`` in order: the
-first three, and ``distill`` with ``experiment=dots_distill``). Each takes Hydra
-overrides of ``agrl/conf`` (``env=arm_capsule``, ``explore.env_steps=200000``, ``seed=3``,
-``run_dir=PATH``, ``-m`` for a multirun sweep); ``agrl <stage> --help`` lists the config.
-``agrl recipe NAME [overrides]`` runs one of the paper's experiments (``recipes/NAME.yaml``:
+first three, and ``distill`` with ``experiment=direct_distill`` or ``dots_distill``). Each
+takes Hydra overrides of ``agrl/conf`` (``env=arm_capsule``, ``explore.env_steps=200000``,
+``seed=3``, ``run_dir=PATH``, ``-m`` for a multirun sweep); ``agrl <stage> --help`` lists the
+config. ``agrl recipe NAME [overrides]`` runs one of the paper's experiments (``recipes/NAME.yaml``:
 its configurations x seeds as a Hydra multirun).
 ``agrl report RUNS_DIR... [--out DIR] [--group-by KEY ...]`` compares finished runs.
 ``agrl evaluate run_dir=DIR [targets=FILE.csv] [policy=auto|actor|student]`` evaluates a

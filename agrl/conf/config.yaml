@@ -17,7 +17,9 @@ defaults:
   # list applies several: 'experiment=[maze,paper]'); agrl/conf/experiment/ says where each
   # setting comes from. Without one, `agrl run` is the choices above with their own files'
   # settings (on `dots`: the VAE with agrl/conf/learn/td3.yaml's plain TD3, no HER).
-  #   dots_distill: the mse reward's recipe on `dots`, distilled (`make run`)
+  #   direct_distill: the learned policy alone (direct), then distilled (`make run`)
+  #   direct: agrl's levers for the learned policy alone, on top of original
+  #   dots_distill: the mse reward's recipe on `dots`, distilled
   #   maze | alley: the corridor maps with the authors' code's VAE for them
   #   arm: the arm's VAE, exp reward and HER | arm_vqvae | arm_joint: its other goal spaces
   #   | arm_her: the arm's learning settings alone
@@ -31,7 +33,7 @@ recipe: adhoc                  # the experiment this run belongs to (recipes set
 label: ${env.name}-${explore.kind}-${goal_space.kind}-${reward}  # the configuration's name
 seed: 0                        # seeds every generator of every stage
 run_stages: [explore, discover, learn]  # what `agrl run` runs, in order (+ distill: the
-                               # waypoint agent distilled after learning: experiment=dots_distill)
+                               # waypoint agent distilled after learning: experiment=direct_distill)
 device: cpu                    # cpu | cuda | cuda:N
 threads: null                  # torch CPU threads (null: torch's default, every core)
 run_dir: ${agrl_run_dir:runs,${resume}}  # runs/<date>_<time>; with resume=true the latest

@@ -6,8 +6,8 @@ from hydra import compose, initialize_config_module
 from omegaconf import DictConfig
 from PIL import Image
 
-# A small open room around the start pose: goals are reachable in a few steps (with make run's
-# learning settings, experiment=dots_distill).
+# A small open room around the start pose: goals are reachable in a few steps (with the mse
+# reward's learning settings, experiment=dots_distill).
 OPEN_ROOM = [
     "experiment=dots_distill",
     "env.max_steps=30",
@@ -26,7 +26,7 @@ OPEN_ROOM = [
 
 
 # A whole pipeline in seconds: two learning batches, evaluated and checkpointed after each
-# (make run's experiment, so `agrl run` ends with distillation).
+# (experiment=dots_distill, so `agrl run` ends with distillation).
 TINY_PIPELINE = [
     "experiment=dots_distill",
     "explore.env_steps=6400",

@@ -18,7 +18,7 @@ TINY = [
     "learn.warmup_frames=800",
     "learn.eval_targets=16",
     "learn.batch_size=64",
-    "distill.iterations=1",  # experiment=dots_distill's run_stages end with distill
+    "distill.iterations=1",  # make run's experiment (direct_distill) ends with distill
     "distill.num_envs=16",
     "distill.steps_per_iteration=5",
 ]
@@ -26,7 +26,7 @@ TINY = [
 
 def test_explore_and_discover_write_their_artifacts(tmp_path):
     run_dir = tmp_path / "run"
-    assert main(["run", f"run_dir={run_dir}", *TINY, "experiment=dots_distill"]) == 0
+    assert main(["run", f"run_dir={run_dir}", *TINY, "experiment=direct_distill"]) == 0
     archive = TensorDict.load_memmap(run_dir / "archive")
     assert archive["achieved_goal"].shape[-1] == 2 and len(archive) > 100
     coverage = (run_dir / "coverage.csv").read_text().splitlines()

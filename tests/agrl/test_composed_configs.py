@@ -32,7 +32,8 @@ EXPERIMENTS = {
 }
 RUNS: dict[str, list[str]] = {  # name -> overrides of agrl's config
     BASE: [],
-    "make run": ["experiment=dots_distill"],
+    "make run": ["experiment=direct_distill"],
+    "experiment=dots_distill": ["experiment=dots_distill"],
     **{f"reward={reward}": [f"reward={reward}"] for reward in ("log", "exp", "distance", "sparse")},
     **{
         f"env={env} goal_space={space}": [
