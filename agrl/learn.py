@@ -179,11 +179,16 @@ START_CHOICES = ("fixed", "archive")  # learn.start, distill.start
 
 
 def start_states(
-    cfg: DictConfig, archive: CellArchive | None, env: Any, setting: str = "learn.start"
+    cfg: DictConfig,
+    archive: CellArchive | None,
+    env: Any,
+    setting: str = "learn.start",
+    fixed_fraction: float = 0.0,
 ) -> None:
     """Makes ``env``'s episodes start from the archive's valid states when the config's
     ``setting`` (``learn.start``, ``distill.start``) is ``archive``; ``fixed`` leaves the
-    env's start pose."""
+    env's start pose. With ``archive``, about ``fixed_fraction`` of the episodes (in [0, 1))
+    still start from the start pose: copies of it join the pool the starts are drawn from."""
     start = OmegaConf.select(cfg, setting)
     if start not in START_CHOICES:
         raise ValueError(f"{setting}={start!r}: expected 'fixed' or 'archive'")
@@ -208,7 +213,12 @@ def start_states(
             f"{int(valid.sum())}",
             stacklevel=2,
         )
-    base.set_start_states(states[valid])
+    states = states[valid]
+    if fixed_fraction:
+        copies = round(fixed_fraction / (1.0 - fixed_fraction) * len(states))
+        start = torch.as_tensor(base.grid.start, dtype=states.dtype, device=states.device)
+        states = torch.cat((states, start.expand(max(copies, 1), 3)))
+    base.set_start_states(states)
 
 
 def make_buffer(
@@ -485,7 +495,7 @@ def make_train_env(cfg: DictConfig, goal_model: GoalModel, archive: CellArchive 
         seed=stream_seed(cfg.seed, "learn", "prior_fit"),
     )
     env = make_stage_goal_env(cfg, goal_model, cfg.learn.num_envs, "learn", sampler)
-    start_states(cfg, archive, env)
+    start_states(cfg, archive, env, fixed_fraction=cfg.learn.fixed_start_fraction)
     return env
 
 

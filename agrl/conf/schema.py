@@ -271,6 +271,7 @@ class LearnConfig:
     num_envs: int = _bounded(ge=1)
     goals: str = _choice(GOAL_SAMPLERS)
     start: str = _choice(START_CHOICES)
+    fixed_start_fraction: float = _bounded(ge=0, lt=1)
     warmup_frames: int = _bounded(ge=0)
     updates_per_step: float = _bounded(ge=0)
     batch_size: int = _bounded(ge=1)

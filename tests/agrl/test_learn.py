@@ -250,6 +250,24 @@ def test_archive_starts_skip_the_poses_an_obstacle_blind_exploration_archived(
         run_learn(cfg, blind)
 
 
+@pytest.mark.parametrize("fraction", [0.0, 0.25])
+def test_a_share_of_archive_starts_is_the_start_pose(room_run, open_room, compose_config, fraction):
+    from agrl import learn
+
+    cfg = compose_config(
+        *open_room, "learn.start=archive", f"learn.fixed_start_fraction={fraction}"
+    )
+    archive = CellArchive.load(room_run / "archive")
+    env = learn.make_train_env(cfg, load_goal_model(room_run / "goal_model.pt"), archive)
+    start = torch.tensor(cfg.env.start)
+    at_start = torch.stack(
+        [(env.reset()["state"] == start).all(-1).float().mean() for _ in range(200)]
+    )
+    pooled = env.base_env._start_pool
+    assert len(pooled) == round(len(archive.env_states["state"]) / (1 - fraction))
+    assert abs(at_start.mean().item() - fraction) < 0.03
+
+
 @pytest.mark.parametrize("goals", ["prior", "posterior"])
 def test_training_goals_from_the_prior_or_the_posterior(
     room_run, open_room, compose_config, tmp_path, monkeypatch, goals

@@ -11,6 +11,8 @@ goals: prior                   # training goals: prior: z ~ N(0, I), decoded (th
                                # evaluation always gives the target's code
 start: ${env.train_start}      # fixed: every episode from the env's start pose | archive: from
                                # archived states (Go-Explore's free set_state); eval stays fixed
+fixed_start_fraction: 0.0      # with start=archive, about this share of the episodes still starts
+                               # from the start pose, where evaluation starts (not in the paper)
 warmup_frames: 64000           # uniform random actions before the policy acts
 updates_per_step: 0.05         # gradient steps per env step (the original: 20 per 200-step episode)
 batch_size: 1024               # transitions per gradient step
