@@ -75,13 +75,6 @@ class TD3Update:
             pushing against an obstacle moves nowhere whatever it turns), it never leaves.
         greedy_candidates: uniform actions drawn per state for that term.
         greedy_states: states of each batch it is computed on.
-        greedy_advantage: weight each state's squared distance by how much better the
-            critic rates the best candidate than the actor's own action, over the mean of
-            that gain on the states (a mean weight of 1). Where two actions are rated almost
-            alike (a detour left or right round an obstacle), the sampled best flips between
-            them from one batch to the next and an unweighted regression pulls the actor to
-            their mean, between the two, at the obstacle; weighted, those states barely pull
-            and the states where the actor's own action is clearly worse pull hardest.
         actor_average: decay of an exponential moving average of the actor's weights,
             updated after every actor step (0: none). The average (:attr:`averaged_actor`)
             is a policy of its own that the updates never act through: where the actor
@@ -139,7 +132,6 @@ class TD3Update:
         greedy_weight: float = 0.0,
         greedy_candidates: int = 32,
         greedy_states: int = 256,
-        greedy_advantage: bool = False,
         actor_average: float = 0.0,
         actor_lr_end: float | None = None,
         actor_lr_steps: int = 1,
@@ -211,7 +203,6 @@ class TD3Update:
         self.greedy_weight = float(greedy_weight)
         self.greedy_candidates = int(greedy_candidates)
         self.greedy_states = int(greedy_states)
-        self.greedy_advantage = bool(greedy_advantage)
 
     def __call__(self, batch: TensorDictBase) -> TensorDict:
         """One critic step, plus an actor step and target update every ``policy_delay`` calls.
@@ -276,9 +267,8 @@ class TD3Update:
             return -q_value.mean() + self.greedy_weight * self._greedy_gap(actor_output)
 
     def _greedy_gap(self, actor_output: TensorDictBase) -> torch.Tensor:
-        """Mean squared distance from the actor's actions to the critic's best candidates,
-        weighted by the critic's gain with ``greedy_advantage`` (called with the first
-        critic's parameters in place)."""
+        """Mean squared distance from the actor's actions to the critic's best candidates
+        (called with the first critic's parameters in place)."""
         loss = self.loss
         states = actor_output[: self.greedy_states]
         action = states.get(loss.tensor_keys.action)
@@ -291,13 +281,8 @@ class TD3Update:
             scored = states.select(*inputs).unsqueeze(1).expand(n, k + 1).reshape(-1)
             scored.set(loss.tensor_keys.action, candidates.reshape(n * (k + 1), -1))
             values = loss.qvalue_network(scored).get(loss.tensor_keys.state_action_value)
-            best_value, best_index = values.view(n, k + 1).max(1)
-            best = candidates[torch.arange(n), best_index]
-        gap = (action - best).pow(2).sum(-1)
-        if not self.greedy_advantage:
-            return gap.mean()
-        gain = best_value - values.view(n, k + 1)[:, 0]
-        return (gain * gap).mean() / gain.mean().clamp_min(torch.finfo(gain.dtype).tiny)
+            best = candidates[torch.arange(n), values.view(n, k + 1).argmax(1)]
+        return (action - best).pow(2).sum(-1).mean()
 
     def state_dict(self) -> dict[str, Any]:
         """Networks, targets, optimiser moments and the update count, for resuming a run."""

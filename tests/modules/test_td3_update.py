@@ -211,35 +211,6 @@ def test_the_greedy_actor_term_pulls_the_actor_to_the_critics_best_sampled_actio
         make_update(greedy_weight=-1.0)
 
 
-def test_the_advantage_weighted_greedy_term_weights_each_state_by_the_critics_gain():
-    plain = make_update(greedy_weight=1.0, greedy_candidates=8, greedy_states=16)
-    weighted = make_update(
-        greedy_weight=1.0, greedy_candidates=8, greedy_states=16, greedy_advantage=True
-    )
-    weighted.loss.load_state_dict(plain.loss.state_dict())
-    loss = plain.loss
-    batch = replay_batch()
-    torch.manual_seed(5)
-    states = loss.actor_network(batch.select(*loss.actor_network.in_keys))[:16]
-    action = states["action"].detach()
-    candidates = torch.cat((action[:, None], torch.rand(16, 8, 2) * 2 - 1), 1)
-    scored = states.select("observation", "goal").unsqueeze(1).expand(16, 9).reshape(-1)
-    scored["action"] = candidates.reshape(-1, 2)
-    with plain._first_critic_params.to_module(loss.qvalue_network):
-        values = loss.qvalue_network(scored)["state_action_value"].view(16, 9).detach()
-    best_value, best = values.max(1)
-    gain = best_value - values[:, 0]
-    assert (gain >= 0).all() and gain.max() > 0
-    gap = (action - candidates[torch.arange(16), best]).pow(2).sum(-1)
-    policy_gradient = loss.actor_loss(batch)[0]
-    torch.manual_seed(5)
-    torch.testing.assert_close(
-        weighted.actor_loss(batch), policy_gradient + (gain * gap).mean() / gain.mean()
-    )
-    torch.manual_seed(5)
-    torch.testing.assert_close(plain.actor_loss(batch), policy_gradient + gap.mean())
-
-
 def test_the_averaged_actor_is_a_moving_average_of_the_actor_after_each_actor_step():
     batch = replay_batch()
     plain = make_update()

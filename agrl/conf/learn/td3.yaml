@@ -73,10 +73,6 @@ greedy_actor_weight: 0.0       # a second actor loss, this times the squared dis
                                # action (Simmons-Edler et al. 2019; not in the paper; 0: off)
 greedy_actor_candidates: 32    # ... uniform actions per state
 greedy_actor_states: 256       # ... states per batch
-greedy_actor_advantage: false  # ... each state's distance weighted by the critic's gain of the
-                               # best candidate over the actor's own action (mean weight 1):
-                               # near-ties, as two detours round one obstacle, pull little
-                               # instead of pulling the actor to their mean (not in the paper)
 actor_average: 0.0             # decay of a moving average of the actor's weights, updated after
                                # every actor step; the average is the actor evaluated, selected
                                # and saved, the actor itself still explores and is trained
