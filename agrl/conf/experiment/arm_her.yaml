@@ -1,8 +1,9 @@
 # @package _global_
 # Learning on the 7-DOF arm, for every goal space: the authors' code's bounded reward
 # exp(-d / 0.2 rad) (the arm's default reward, agrl/conf/env/arm_capsule.yaml) with hindsight
-# relabelling. The goal space keeps its own defaults: arm.yaml, arm_vqvae.yaml and
-# arm_joint.yaml add their goal space's settings on the arm.
+# relabelling, their batch of 256, and the actor selected on validation targets. The goal
+# space keeps its own defaults: arm.yaml, arm_vqvae.yaml and arm_joint.yaml add their goal
+# space's settings on the arm.
 #   agrl run experiment=arm_her [goal_space=...]
 defaults:
   - override /env: arm_capsule
@@ -11,3 +12,7 @@ defaults:
 reward_sigma2: 0.2             # the authors' code's temperature on the arm (rad)
 learn:
   her: true                    # not the paper's: tuned here
+  batch_size: 256              # the authors' code's (learn's default: 1024): at the same
+                               # updates per env step, 2.6x the updates per second
+  select_every: 100000         # the actor that does best on validation targets is reported
+                               # (not in the paper)
