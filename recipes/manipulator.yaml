@@ -9,6 +9,9 @@ defaults:
 
 recipe: manipulator
 threads: 1                     # one core per job: the jobs run side by side
+learn:
+  env_steps: 1200000           # learn's default budget, where AGRL's success levels off
+                               # (about 65 minutes for the 15 jobs on 2 cores)
 
 hydra:
   mode: MULTIRUN
@@ -21,4 +24,4 @@ hydra:
   sweeper:
     params:
       +configuration: '[agrl,arm],[agrl_minus,arm],joint_space'  # [a,b]: both in one job
-      seed: range(0,3)
+      seed: range(0,5)
