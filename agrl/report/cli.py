@@ -8,6 +8,7 @@ import dataclasses
 import itertools
 import logging
 import math
+import os
 import sys
 import warnings
 from collections.abc import Sequence
@@ -251,7 +252,8 @@ def run_report(
             {
                 c.label: {
                     "settings": {k: show_value(v) for k, v in c.settings.items()},
-                    "runs": [str(r.path) for r in c.runs],
+                    # relative to the report: no path of the machine that wrote it
+                    "runs": [os.path.relpath(r.path, out_dir.resolve()) for r in c.runs],
                     "seeds": c.seeds,
                 }
                 for c in configurations

@@ -2,6 +2,7 @@
 
 import csv
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -181,6 +182,10 @@ def test_grouping_statistics_tests_and_outputs(tmp_path):
     assert "figures/goal_space.kind_vqvae_exploration.png" in markdown
     assert "learn.env_steps" in markdown and "2000" in markdown
     assert "| goal_space.kind=vae | 3 | 0.8 | 0.75, 0.85 | 0.8 | range 0.7–0.9 (n=3) |" in markdown
+    # the run directories, relative to the report: they hold no path of the machine
+    runs = json.loads((out / "configurations.json").read_text())["goal_space.kind=vae"]["runs"]
+    assert len(runs) == 3 and not any(Path(run).is_absolute() for run in runs)
+    assert all((out / run / "config.yaml").is_file() for run in runs)
 
 
 def test_bootstrap_is_deterministic_and_contains_the_mean():
