@@ -10,8 +10,9 @@ defaults:
 recipe: manipulator
 threads: 1                     # one core per job: the jobs run side by side
 learn:
-  env_steps: 1200000           # learn's default budget, where AGRL's success levels off
-                               # (about 65 minutes for the 15 jobs on 2 cores)
+  env_steps: 1200000           # learn's main budget, not the other recipes' short one: the
+                               # comparison of policies that have learned (about 65 minutes
+                               # for the 15 jobs on 2 cores)
 
 hydra:
   mode: MULTIRUN
