@@ -10,7 +10,9 @@ The recipe, top to bottom (every hyper-parameter is in ``agrl/conf/learn/td3.yam
    on the actor, TorchRL's ``TD3Loss`` with its optimisers;
 3. :func:`make_buffer` and :func:`make_collector`: TorchRL's ``Collector`` gathers one
    episode per robot per batch (uniform random actions for the first ``warmup_frames``) into
-   a ``TensorDictReplayBuffer`` (TorchRL's HER buffer with ``learn.her``);
+   a ``TensorDictReplayBuffer`` (TorchRL's HER buffer with ``learn.her``), the first
+   robots acting without noise from the start pose with ``learn.noiseless_fraction``
+   (:class:`~agrl.modules.NoiselessRobots`);
 4. after each batch, ``updates_per_step`` x frames TD3 updates on sampled transitions
    (n-step ones with ``learn.n_step``), their rewards kept current by :class:`SampledRewards`
    and, with ``learn.geodesic``, rewritten from the distance through explored space (with
@@ -22,7 +24,9 @@ The recipe, top to bottom (every hyper-parameter is in ``agrl/conf/learn/td3.yam
    ``checkpoint_every`` the whole training state is checkpointed atomically, so
    ``resume=true`` continues a killed run to the same numbers; with ``select_every``,
    :class:`ActorSelection` keeps the actor that did best on validation targets of their own,
-   and that actor is the one evaluated, reported and saved at the end.
+   and that actor is the one evaluated, reported and saved at the end;
+6. with ``learn.final_actor_steps``, :func:`final_actor_steps` takes more actor steps on the
+   final critics, validated for that selection too.
 
 Writes ``metrics.csv``, ``eval.json``, ``learning_curve.png``, ``trajectories.png``
 (and ``trajectories_waypoints.png``), ``checkpoints/`` and the final actor's parameters
@@ -68,6 +72,7 @@ from agrl.modules import (
     GoalModel,
     GoalRelabeler,
     GuidedCollectionPolicy,
+    NoiselessRobots,
     NStepTransitions,
     TD3Update,
     load_goal_model,
@@ -184,11 +189,13 @@ def start_states(
     env: Any,
     setting: str = "learn.start",
     fixed_fraction: float = 0.0,
+    pinned: int = 0,
 ) -> None:
     """Makes ``env``'s episodes start from the archive's valid states when the config's
     ``setting`` (``learn.start``, ``distill.start``) is ``archive``; ``fixed`` leaves the
     env's start pose. With ``archive``, about ``fixed_fraction`` of the episodes (in [0, 1))
-    still start from the start pose: copies of it join the pool the starts are drawn from."""
+    still start from the start pose (copies of it join the pool the starts are drawn from),
+    and so do all episodes of the first ``pinned`` robots."""
     start = OmegaConf.select(cfg, setting)
     if start not in START_CHOICES:
         raise ValueError(f"{setting}={start!r}: expected 'fixed' or 'archive'")
@@ -218,7 +225,7 @@ def start_states(
         copies = round(fixed_fraction / (1.0 - fixed_fraction) * len(states))
         start = torch.as_tensor(base.grid.start, dtype=states.dtype, device=states.device)
         states = torch.cat((states, start.expand(max(copies, 1), 3)))
-    base.set_start_states(states)
+    base.set_start_states(states, pinned=pinned)
 
 
 def make_buffer(
@@ -495,8 +502,19 @@ def make_train_env(cfg: DictConfig, goal_model: GoalModel, archive: CellArchive 
         seed=stream_seed(cfg.seed, "learn", "prior_fit"),
     )
     env = make_stage_goal_env(cfg, goal_model, cfg.learn.num_envs, "learn", sampler)
-    start_states(cfg, archive, env, fixed_fraction=cfg.learn.fixed_start_fraction)
+    start_states(
+        cfg,
+        archive,
+        env,
+        fixed_fraction=cfg.learn.fixed_start_fraction,
+        pinned=noiseless_robots(cfg),
+    )
     return env
+
+
+def noiseless_robots(cfg: DictConfig) -> int:
+    """How many training robots run as evaluation does (``learn.noiseless_fraction``)."""
+    return round(cfg.learn.noiseless_fraction * cfg.learn.num_envs)
 
 
 def make_actor_critic(cfg: DictConfig, env: Any) -> tuple[TensorDictModule, TensorDictModule]:
@@ -551,6 +569,7 @@ def make_agent(cfg: DictConfig, env: Any, goal_model: GoalModel) -> Agent:
         greedy_weight=learn.greedy_actor_weight,
         greedy_candidates=learn.greedy_actor_candidates,
         greedy_states=learn.greedy_actor_states,
+        greedy_local_sigma=learn.greedy_actor_local_sigma,
         actor_average=learn.actor_average,
         actor_lr_end=learn.actor_lr_end,
         actor_lr_steps=max(1, actor_steps(cfg, env)),
@@ -707,11 +726,23 @@ class ActorSelection:
             return None
         while self.state["next"] <= frames:
             self.state["next"] += self.every
+        return self.validate(actor, frames)
+
+    def validate(
+        self, actor: TensorDictModule, frames: int, final_actor_steps: int = 0
+    ) -> EvalResult:
+        """Validates ``actor`` (trained for ``frames`` env steps, then ``final_actor_steps``
+        on the final critics) and keeps its parameters if it is the best so far."""
         result, _ = self.evaluator(actor, frames)
         score = [result.success, -result.final_distance_median]
         if self.state["score"] is None or score > self.state["score"]:
             actor_state = {k: v.detach().clone() for k, v in actor.state_dict().items()}
-            self.state.update(score=score, env_steps=frames, actor=actor_state)
+            self.state.update(
+                score=score,
+                env_steps=frames,
+                final_actor_steps=final_actor_steps,
+                actor=actor_state,
+            )
         self.state["history"].append([frames, result.success])
         log_metrics(self.logger, result.as_metrics(SELECT_PREFIX), step=frames)
         return result
@@ -721,9 +752,41 @@ class ActorSelection:
         success, negative_median = self.state["score"]
         return {
             "env_steps": self.state["env_steps"],
+            "final_actor_steps": self.state.get("final_actor_steps", 0),
             "validation_success": success,
             "validation_final_distance_median": -negative_median,
         }
+
+
+def final_actor_steps(
+    cfg: DictConfig,
+    agent: Agent,
+    sample: Any,
+    selection: ActorSelection,
+    frames: int,
+) -> None:
+    """``learn.final_actor_steps`` more actor steps on the final critics, which no longer
+    change, the actor validated every ``learn.final_validate_every`` of them (``selection``
+    keeps it when it does best; not in the paper).
+
+    An actor's success can move by 20-30 points within a few hundred actor steps even on a
+    critic that stays the same (``bench/frozen_critic.py``), while its success on validation
+    targets and on held-out ones move together: validating more of the actors this walk goes
+    through lets the selection find a better one. ``sample`` returns a replay batch prepared
+    as the training's are.
+    """
+    learn = cfg.learn
+    update = agent.update
+    bar = progress_bar(total=learn.final_actor_steps, desc="final actor steps", unit="step")
+    for step in range(1, learn.final_actor_steps + 1):
+        update.actor_loss(sample()).backward()
+        update.actor_optimizer.step()
+        update.actor_optimizer.zero_grad(set_to_none=True)
+        if step % learn.final_validate_every == 0 or step == learn.final_actor_steps:
+            result = selection.validate(agent.evaluated_actor, frames, final_actor_steps=step)
+            bar.set_postfix(validation_success=f"{result.success:.2f}")
+        bar.update(1)
+    bar.close()
 
 
 def _training_state(
@@ -823,6 +886,11 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
     """Trains and evaluates the policy of ``cfg`` on ``run_dir/goal_model.pt`` (streams the
     ``train/...``, ``eval/...`` and ``charts/SPS`` metrics to ``logger``)."""
     learn = cfg.learn
+    if learn.final_actor_steps and not learn.select_every:
+        raise ValueError(
+            f"learn.final_actor_steps={learn.final_actor_steps} validates the actors it trains: "
+            "it needs learn.select_every > 0"
+        )
     goal_model = load_goal_model(run_dir / GOAL_MODEL_FILE, device=cfg.device)
     seed_torch(cfg.seed, "learn")
     archive = _archive(cfg, run_dir)
@@ -837,13 +905,21 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
     computed += [("next", key) for key in computed]
     loss_keys = [key for key in agent.update.loss.in_keys if key not in computed]
     buffer, stored_keys = make_buffer(cfg, env, loss_keys, reward_keys)
-    collector, guide = make_collector(cfg, env, agent.policy, archive)
+    behaviour = NoiselessRobots(agent.policy, agent.actor, noiseless_robots(cfg))
+    collector, guide = make_collector(cfg, env, behaviour, archive)
     evaluation = LearnEvaluation(cfg, goal_model, archive, run_dir, logger)
     selection = ActorSelection(cfg, goal_model, logger) if learn.select_every else None
     checkpointer = Checkpointer(run_dir)
     progress = Progress(next_eval=learn.eval_every, next_checkpoint=learn.checkpoint_every)
     if cfg.resume and checkpointer.exists():
         progress = _restore(checkpointer.load(buffer), agent, collector, env, guide, selection)
+
+    def replay_batch() -> TensorDictBase:
+        """A sampled batch, its rewards made current and rewritten (``learn.geodesic``)."""
+        sample = sampled_rewards.fresh(buffer.sample())
+        for rewrite in rewrites:
+            sample = rewrite(sample)
+        return sample
 
     bar = progress_bar(
         total=learn.env_steps, initial=progress.frames, desc="learn", unit="step", mininterval=1.0
@@ -865,12 +941,7 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
         sampled_rewards.update(progress.frames)  # for the next episodes and the updates below
         if progress.frames > learn.warmup_frames:
             steps = round(learn.updates_per_step * batch.numel())
-            losses = []
-            for _ in range(steps):
-                sample = sampled_rewards.fresh(buffer.sample())
-                for rewrite in rewrites:
-                    sample = rewrite(sample)
-                losses.append(agent.update(sample))
+            losses = [agent.update(replay_batch()) for _ in range(steps)]
             progress.updates += steps
             train.update(_mean_losses(losses))
         elapsed = time.perf_counter() - tic
@@ -895,4 +966,6 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
         tic = time.perf_counter()
     bar.close()
     collector.shutdown()
+    if learn.final_actor_steps:
+        final_actor_steps(cfg, agent, replay_batch, selection, progress.frames)
     return _write_outputs(cfg, run_dir, logger, agent, evaluation, selection, progress)

@@ -134,6 +134,7 @@ class DiffDriveEnv(EnvBase):
         )
         self._last_state = self._start.expand(num_envs, 3).clone()
         self._start_pool: torch.Tensor | None = None
+        self._pinned = 0
         self._make_specs(num_envs)
 
     @property
@@ -223,6 +224,7 @@ class DiffDriveEnv(EnvBase):
                 len(self._start_pool), (n,), generator=self._generator, device=self.device
             )
             state = self._start_pool[pick]
+            state[: self._pinned] = self._start
         else:
             state = self._start.expand(n, 3).clone()
         reset_mask = tensordict.get("_reset", None) if tensordict is not None else None
@@ -238,12 +240,16 @@ class DiffDriveEnv(EnvBase):
             truncated=zeros.clone(),
         )
 
-    def set_start_states(self, states: torch.Tensor | None) -> None:
+    def set_start_states(self, states: torch.Tensor | None, pinned: int = 0) -> None:
         """Resets (without ``set_state``) draw each robot's pose uniformly from ``states``
         ``[M, 3]`` instead of the start pose; ``None`` restores the start pose.
 
-        Training can so begin episodes all over the map, e.g. from a Go-Explore archive.
+        Training can so begin episodes all over the map, e.g. from a Go-Explore archive,
+        while the first ``pinned`` robots still start every episode from the start pose.
         """
+        if not 0 <= pinned <= self.batch_size[0]:
+            raise ValueError(f"pinned must be in [0, {self.batch_size[0]}], got {pinned}")
+        self._pinned = int(pinned)
         if states is not None:
             states = states.to(device=self.device, dtype=torch.float32).reshape(-1, 3)
             if len(states) == 0:

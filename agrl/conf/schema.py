@@ -272,6 +272,7 @@ class LearnConfig:
     goals: str = _choice(GOAL_SAMPLERS)
     start: str = _choice(START_CHOICES)
     fixed_start_fraction: float = _bounded(ge=0, lt=1)
+    noiseless_fraction: float = _bounded(ge=0, le=1)
     warmup_frames: int = _bounded(ge=0)
     updates_per_step: float = _bounded(ge=0)
     batch_size: int = _bounded(ge=1)
@@ -306,6 +307,7 @@ class LearnConfig:
     greedy_actor_weight: float = _bounded(ge=0)
     greedy_actor_candidates: int = _bounded(ge=1)
     greedy_actor_states: int = _bounded(ge=1)
+    greedy_actor_local_sigma: float = _bounded(ge=0)
     actor_average: float = _bounded(ge=0, lt=1)
     eval_every: int = _bounded(ge=1)
     eval_targets: int = _bounded(ge=1)
@@ -314,6 +316,8 @@ class LearnConfig:
     checkpoint_every: int = _bounded(ge=1)
     select_every: int = _bounded(ge=0)
     select_seed: int = _bounded(ge=0)
+    final_actor_steps: int = _bounded(ge=0)
+    final_validate_every: int = _bounded(ge=1)
 
 
 @dataclass

@@ -268,6 +268,44 @@ def test_a_share_of_archive_starts_is_the_start_pose(room_run, open_room, compos
     assert abs(at_start.mean().item() - fraction) < 0.03
 
 
+def test_noiseless_robots_run_as_evaluation_does(
+    room_run, open_room, compose_config, tmp_path, monkeypatch
+):
+    from agrl import learn
+
+    agents, checked = [], []
+    make_agent = learn.make_agent
+    monkeypatch.setattr(learn, "make_agent", lambda *a: agents.append(make_agent(*a)) or agents[0])
+
+    class Recording(learn.Collector):
+        def __iter__(self):
+            for batch in super().__iter__():
+                actor = agents[0].actor
+                with torch.no_grad():
+                    bare = actor(batch.select(*actor.in_keys).clone())["action"]
+                checked.append((batch["state"][:, 0], bare, batch["action"]))
+                yield batch
+
+    monkeypatch.setattr(learn, "Collector", Recording)
+    cfg = compose_config(
+        *open_room,
+        "learn.start=archive",
+        "learn.noiseless_fraction=0.25",
+        "learn.warmup_frames=0",
+        "learn.env_steps=1920",
+    )
+    k = learn.noiseless_robots(cfg)
+    assert k == cfg.learn.num_envs // 4
+    learn.run_learn(cfg, _copy(room_run, tmp_path))
+    start = torch.tensor(cfg.env.start, dtype=torch.float32)
+    assert len(checked) == 2
+    for first_states, bare, taken in checked:
+        assert (first_states[:k] == start).all()
+        assert not (first_states[k:] == start).all()
+        assert torch.allclose(taken[:k], bare[:k], atol=1e-5)
+        assert (taken[k:] - bare[k:]).abs().mean() > 0.05  # exploration noise
+
+
 @pytest.mark.parametrize("goals", ["prior", "posterior"])
 def test_training_goals_from_the_prior_or_the_posterior(
     room_run, open_room, compose_config, tmp_path, monkeypatch, goals
@@ -574,6 +612,49 @@ def test_the_actor_best_on_the_validation_targets_is_the_one_reported_and_saved(
     cfg.learn.select_seed = cfg.learn.eval_seed
     with pytest.raises(ValueError, match="select_seed=20240101 equals learn.eval_seed"):
         learn.ActorSelection(cfg, goal_model, None)
+
+
+def test_final_actor_steps_on_the_final_critics_are_validated_for_the_selection(
+    short_run, room_run, open_room, compose_config, tmp_path
+):
+    from agrl import learn
+
+    run_dir = _copy(room_run, tmp_path / "final")
+    cfg = compose_config(
+        *open_room,
+        *SHORT,
+        "learn.select_every=960",
+        "learn.final_actor_steps=30",
+        "learn.final_validate_every=10",
+    )
+    scalars = _Scalars()
+    result = run_learn(cfg, run_dir, logger=scalars)
+
+    # the training itself is the plain run's; then three more validations at its end
+    rows, plain_rows = read_csv(run_dir / "metrics.csv"), read_csv(short_run / "metrics.csv")
+    deterministic = [k for k in rows[0] if k not in ("seconds", "charts/SPS")]
+    assert [[r[k] for k in deterministic] for r in rows] == [
+        [r[k] for k in deterministic] for r in plain_rows
+    ]
+    steps = [step for name, _, step in scalars.logged if name == "select/success"]
+    assert steps == [960, 1920, 2880, 2880, 2880, 2880]
+    success = [v for name, v, _ in scalars.logged if name == "select/success"]
+    median = [v for name, v, _ in scalars.logged if name == "select/final_distance_median"]
+    chosen = json.loads((run_dir / "eval.json").read_text())["selected"]
+    best = max(range(len(success)), key=lambda i: (success[i], -median[i]))
+    assert chosen["validation_success"] == success[best]
+    assert chosen["final_actor_steps"] == 10 * max(0, best - 2)
+    goal_model = load_goal_model(run_dir / "goal_model.pt")
+    env = learn.make_train_env(cfg, goal_model, CellArchive.load(run_dir / "archive"))
+    actor, _ = learn.make_actor_critic(cfg, env)
+    actor.load_state_dict(torch.load(run_dir / "actor.pt"))
+    assert Evaluator(cfg, goal_model, waypoints=False)(actor, 0)[0].success == result.success
+    validated = learn.ActorSelection(cfg, goal_model, None).evaluator(actor, 0)[0]
+    assert (validated.success, validated.final_distance_median) == (success[best], median[best])
+
+    cfg.learn.select_every = 0
+    with pytest.raises(ValueError, match="final_actor_steps=30 validates the actors"):
+        run_learn(cfg, run_dir)
 
 
 def test_the_averaged_actor_is_the_one_evaluated_and_saved_and_training_is_unchanged(

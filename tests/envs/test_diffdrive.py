@@ -269,3 +269,15 @@ def test_start_states_must_be_valid_poses():
     assert (starts[:, None] == poses[valid][None]).all(-1).any(-1).all()
     with pytest.raises(ValueError, match="is not free"):
         env.set_start_states(poses)
+
+
+def test_pinned_robots_start_from_the_start_pose():
+    env = DiffDriveEnv(num_envs=8)
+    start = env.reset()["state"][0].clone()
+    pose = torch.tensor([[300.0, 300.0, 1.0]])
+    env.set_start_states(pose, pinned=3)
+    for _ in range(3):
+        starts = env.reset()["state"]
+        assert (starts[:3] == start).all() and (starts[3:] == pose).all()
+    with pytest.raises(ValueError, match="pinned must be in"):
+        env.set_start_states(pose, pinned=9)

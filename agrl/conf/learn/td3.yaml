@@ -13,6 +13,10 @@ start: ${env.train_start}      # fixed: every episode from the env's start pose 
                                # archived states (Go-Explore's free set_state); eval stays fixed
 fixed_start_fraction: 0.0      # with start=archive, about this share of the episodes still starts
                                # from the start pose, where evaluation starts (not in the paper)
+noiseless_fraction: 0.0        # share of the training robots whose every episode starts from
+                               # the start pose and acts with the actor alone, no exploration
+                               # noise, as evaluation does: the places where the deterministic
+                               # actor gets stuck enter the replay buffer (not in the paper)
 warmup_frames: 64000           # uniform random actions before the policy acts
 updates_per_step: 0.05         # gradient steps per env step (the original: 20 per 200-step episode)
 batch_size: 1024               # transitions per gradient step
@@ -73,6 +77,9 @@ greedy_actor_weight: 0.0       # a second actor loss, this times the squared dis
                                # action (Simmons-Edler et al. 2019; not in the paper; 0: off)
 greedy_actor_candidates: 32    # ... uniform actions per state
 greedy_actor_states: 256       # ... states per batch
+greedy_actor_local_sigma: 0.0  # > 0: half of the candidates Gaussian around the actor's action
+                               # with this std instead, so the best one keeps to one side where
+                               # two distant actions are about as good (0: all uniform)
 actor_average: 0.0             # decay of a moving average of the actor's weights, updated after
                                # every actor step; the average is the actor evaluated, selected
                                # and saved, the actor itself still explores and is trained
@@ -87,3 +94,9 @@ select_every: 0                # env steps between evaluations on validation tar
                                # evaluated, reported and saved (model selection; not in the
                                # paper; 0: the last actor)
 select_seed: 20240202          # ... their seed (not eval_seed: the held-out targets only measure)
+final_actor_steps: 0           # after the budget, this many more actor steps on the final critics
+                               # (frozen), the actor validated every final_validate_every of them
+                               # for the selection too: a policy's success moves a lot between
+                               # nearby actors even on a fixed critic (needs select_every; not in
+                               # the paper; 0: none)
+final_validate_every: 250      # ... actor steps between those validations
