@@ -36,9 +36,10 @@ run: $(STAMP)
 	$(VENV)/bin/agrl run experiment=direct_distill
 
 # The CPU benchmarks; bench/launchers.py needs the extras (make test-launchers installs them),
-# bench/gpu.py a CUDA device, bench/levers.py 20 minutes of training and bench/critic_greedy.py
-# a trained run's directory: run those by hand.
-BY_HAND := bench/launchers.py bench/gpu.py bench/levers.py bench/critic_greedy.py
+# bench/gpu.py a CUDA device, bench/levers.py 20 minutes of training, bench/critic_greedy.py and
+# bench/frozen_critic.py a trained run's directory: run those by hand.
+BY_HAND := bench/launchers.py bench/gpu.py bench/levers.py bench/critic_greedy.py \
+	bench/frozen_critic.py
 CPU_BENCHES := $(filter-out $(BY_HAND),$(wildcard bench/*.py))
 
 bench: $(STAMP)

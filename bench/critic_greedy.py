@@ -11,11 +11,14 @@ held-out targets (``learn.eval_targets`` of ``learn.eval_seed``) from the fixed 
   probe of what the critic knows, not a policy of the paper's protocol).
 
 It prints each one's success, median final distance and how many of its failures end still
-(moved less than one unit in the last 20 steps), and draws the failing robots of both, with
-their headings, in ``RUN_DIR/critic_greedy.png``.
+(moved less than one unit in the last 20 steps), and how many replayed transitions of the
+checkpoint's buffer lie within ``--radius`` of where the actor's failures end (the median
+over them) and of the start pose: where the training data is thin, the actor is corrected
+little. It draws the failing robots of both, with their headings, in
+``RUN_DIR/critic_greedy.png``.
 
-Usage: ``python bench/critic_greedy.py RUN_DIR [--grid 21]`` on the directory of an
-``agrl run`` that wrote checkpoints (``learn.checkpoint_every``).
+Usage: ``python bench/critic_greedy.py RUN_DIR [--grid 21] [--radius 10]`` on the directory
+of an ``agrl run`` that wrote checkpoints (``learn.checkpoint_every``).
 """
 
 from __future__ import annotations
@@ -32,8 +35,18 @@ import torch  # noqa: E402
 from omegaconf import OmegaConf  # noqa: E402
 from tensordict import TensorDict  # noqa: E402
 
+import agrl.conf  # noqa: E402
 from agrl.evaluate import Evaluator  # noqa: E402
-from agrl.learn import _archive, make_agent, make_geodesic, make_train_env  # noqa: E402
+from agrl.learn import (  # noqa: E402
+    Checkpointer,
+    SampledRewards,
+    _archive,
+    make_agent,
+    make_buffer,
+    make_geodesic,
+    make_train_env,
+)
+from agrl.modules import GeodesicFeatures  # noqa: E402
 from agrl.modules.goals.io import load_goal_model  # noqa: E402
 
 STILL_STEPS = 20  # a failure "ends still" when it moved less than one unit in these steps
@@ -77,23 +90,41 @@ def report(name: str, evaluator: Evaluator, policy) -> tuple[torch.Tensor, torch
     return xy, rollout["next", "state"][:, -1, 2]
 
 
+def load_checkpoint(run: Path):
+    """The run's config, goal model, archive, agent and replay buffer at its last checkpoint
+    (exits with a message when it has none)."""
+    if not Checkpointer(run).exists():
+        sys.exit(f"{run}: no checkpoint (train with learn.checkpoint_every)")
+    cfg = OmegaConf.load(run / "config.yaml")
+    # A run written before a learn setting existed has none: it trained with its default.
+    defaults = OmegaConf.load(Path(agrl.conf.__file__).parent / "learn" / "td3.yaml")
+    defaults.pop("defaults")
+    cfg.learn = OmegaConf.merge(defaults, cfg.learn)
+    goal_model = load_goal_model(run / "goal_model.pt", device=cfg.device)
+    archive = _archive(cfg, run)
+    env = make_train_env(cfg, goal_model, archive)
+    agent = make_agent(cfg, env, goal_model)
+    rewrites = [m for m in make_geodesic(cfg, archive) if m is not None]
+    computed = [m.features_key for m in rewrites if isinstance(m, GeodesicFeatures)]
+    computed += [("next", key) for key in computed]
+    loss_keys = [key for key in agent.update.loss.in_keys if key not in computed]
+    reward_keys = SampledRewards(cfg, env).keys + [key for m in rewrites for key in m.keys]
+    buffer, _ = make_buffer(cfg, env, loss_keys, reward_keys)
+    state = Checkpointer(run).load(buffer)
+    agent.update.load_state_dict(state["update"])
+    print(f"{run}: checkpoint at {state['progress']['frames']} env steps")
+    return cfg, goal_model, archive, env, agent, buffer
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("run_dir", type=Path)
     parser.add_argument("--grid", type=int, default=21, help="actions per axis of the grid")
+    parser.add_argument("--radius", type=float, default=10.0, help="of the replay counts")
     args = parser.parse_args(argv)
     run = args.run_dir
-    state_file = run / "checkpoints" / "last" / "state.pt"
-    if not state_file.is_file():
-        sys.exit(f"{state_file}: no checkpoint (train with learn.checkpoint_every)")
     torch.set_num_threads(1)
-    cfg = OmegaConf.load(run / "config.yaml")
-    goal_model = load_goal_model(run / "goal_model.pt", device=cfg.device)
-    archive = _archive(cfg, run)
-    agent = make_agent(cfg, make_train_env(cfg, goal_model, archive), goal_model)
-    state = torch.load(state_file, map_location="cpu", weights_only=False)
-    agent.update.load_state_dict(state["update"])
-    print(f"{run}: checkpoint at {state['progress']['frames']} env steps")
+    cfg, goal_model, archive, env, agent, buffer = load_checkpoint(run)
     axis = torch.linspace(-1.0, 1.0, args.grid)
     _, features = make_geodesic(cfg, archive)
     evaluator = Evaluator(cfg, goal_model, waypoints=False)
@@ -123,6 +154,16 @@ def main(argv: list[str] | None = None) -> None:
                 )
             ax.scatter(*evaluator.targets[failed].T, marker="x", s=10, c="b")
             ax.set_title(f"{name}: {len(failed)} failures (first 60 drawn), their targets x")
+            if name == "actor":
+                replayed = buffer.storage[: len(buffer)]["next", "achieved_goal"]
+                start = torch.as_tensor(env.base_env.grid.start[:2], dtype=replayed.dtype)
+                near = torch.cdist(torch.cat((xy[failed, -1], start[None])), replayed)
+                counts = (near <= args.radius).sum(1)
+                print(
+                    f"replayed transitions within {args.radius:g} of where the actor's failures "
+                    f"end: median {int(counts[:-1].median()) if len(failed) else 0}; of the "
+                    f"start pose: {int(counts[-1])}; of {len(replayed)}"
+                )
     fig.tight_layout()
     fig.savefig(run / "critic_greedy.png", dpi=80)
     print(f"figure: {run / 'critic_greedy.png'}")
