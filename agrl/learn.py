@@ -569,7 +569,6 @@ def make_agent(cfg: DictConfig, env: Any, goal_model: GoalModel) -> Agent:
         greedy_weight=learn.greedy_actor_weight,
         greedy_candidates=learn.greedy_actor_candidates,
         greedy_states=learn.greedy_actor_states,
-        greedy_local_sigma=learn.greedy_actor_local_sigma,
         actor_average=learn.actor_average,
         actor_lr_end=learn.actor_lr_end,
         actor_lr_steps=max(1, actor_steps(cfg, env)),

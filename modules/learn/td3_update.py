@@ -75,11 +75,6 @@ class TD3Update:
             pushing against an obstacle moves nowhere whatever it turns), it never leaves.
         greedy_candidates: uniform actions drawn per state for that term.
         greedy_states: states of each batch it is computed on.
-        greedy_local_sigma: when > 0, half of the candidates are drawn around the actor's
-            action instead (Gaussian of this std, clipped to the action box): where two
-            distant actions are about as good (turning either way round an obstacle), the
-            best uniform candidate falls now on one, now on the other, and the regression
-            settles between them; the best nearby candidate keeps to the better side.
         actor_average: decay of an exponential moving average of the actor's weights,
             updated after every actor step (0: none). The average (:attr:`averaged_actor`)
             is a policy of its own that the updates never act through: where the actor
@@ -137,7 +132,6 @@ class TD3Update:
         greedy_weight: float = 0.0,
         greedy_candidates: int = 32,
         greedy_states: int = 256,
-        greedy_local_sigma: float = 0.0,
         actor_average: float = 0.0,
         actor_lr_end: float | None = None,
         actor_lr_steps: int = 1,
@@ -201,18 +195,11 @@ class TD3Update:
         self._first_critic_params = self.loss.qvalue_network_params[0].detach()
         self.policy_delay = policy_delay
         self.num_updates = 0
-        if (
-            not greedy_weight >= 0
-            or greedy_candidates < 1
-            or greedy_states < 1
-            or not greedy_local_sigma >= 0
-        ):
+        if not greedy_weight >= 0 or greedy_candidates < 1 or greedy_states < 1:
             raise ValueError(
-                f"greedy_weight, greedy_local_sigma must be >= 0 and greedy_candidates, "
-                f"greedy_states >= 1, got {greedy_weight!r}, {greedy_local_sigma!r}, "
-                f"{greedy_candidates!r}, {greedy_states!r}"
+                f"greedy_weight must be >= 0 and greedy_candidates, greedy_states >= 1, got "
+                f"{greedy_weight!r}, {greedy_candidates!r}, {greedy_states!r}"
             )
-        self.greedy_local_sigma = float(greedy_local_sigma)
         self.greedy_weight = float(greedy_weight)
         self.greedy_candidates = int(greedy_candidates)
         self.greedy_states = int(greedy_states)
@@ -288,13 +275,8 @@ class TD3Update:
         n, k = len(action), self.greedy_candidates
         with torch.no_grad():
             low, high = loss.min_action, loss.max_action
-            shape = (n, k, action.shape[-1])
-            drawn = low + (high - low) * torch.rand(shape, device=action.device)
-            if self.greedy_local_sigma:
-                local = k // 2
-                noise = self.greedy_local_sigma * torch.randn_like(drawn[:, :local])
-                drawn[:, :local] = (action.detach()[:, None] + noise).clamp(low, high)
-            candidates = torch.cat((action.detach()[:, None], drawn), 1)
+            uniform = low + (high - low) * torch.rand(n, k, action.shape[-1], device=action.device)
+            candidates = torch.cat((action.detach()[:, None], uniform), 1)
             inputs = [key for key in loss.qvalue_network.in_keys if key != loss.tensor_keys.action]
             scored = states.select(*inputs).unsqueeze(1).expand(n, k + 1).reshape(-1)
             scored.set(loss.tensor_keys.action, candidates.reshape(n * (k + 1), -1))

@@ -186,11 +186,8 @@ def test_a_critic_reads_entries_the_actor_does_not_at_both_ends_of_a_step():
         update.loss.value_loss(plain)
 
 
-@pytest.mark.parametrize("local_sigma", [0.0, 0.3])
-def test_the_greedy_actor_term_pulls_the_actor_to_the_critics_best_sampled_action(local_sigma):
-    update = make_update(
-        greedy_weight=0.5, greedy_candidates=16, greedy_states=32, greedy_local_sigma=local_sigma
-    )
+def test_the_greedy_actor_term_pulls_the_actor_to_the_critics_best_sampled_action():
+    update = make_update(greedy_weight=0.5, greedy_candidates=16, greedy_states=32)
     loss = update.loss
     batch = replay_batch()
     torch.manual_seed(3)
@@ -199,11 +196,7 @@ def test_the_greedy_actor_term_pulls_the_actor_to_the_critics_best_sampled_actio
     torch.manual_seed(3)
     states = loss.actor_network(batch.select(*loss.actor_network.in_keys))[:32]
     action = states["action"].detach()
-    drawn = torch.rand(32, 16, 2) * 2 - 1
-    if local_sigma:  # half of them around the actor's action
-        drawn[:, :8] = (action[:, None] + local_sigma * torch.randn(32, 8, 2)).clamp(-1, 1)
-        assert (drawn[:, :8] - action[:, None]).abs().mean() < 0.3
-    candidates = torch.cat((action[:, None], drawn), 1)
+    candidates = torch.cat((action[:, None], torch.rand(32, 16, 2) * 2 - 1), 1)
     scored = states.select("observation", "goal").unsqueeze(1).expand(32, 17).reshape(-1)
     scored["action"] = candidates.reshape(-1, 2)
     with update._first_critic_params.to_module(loss.qvalue_network):
@@ -214,10 +207,8 @@ def test_the_greedy_actor_term_pulls_the_actor_to_the_critics_best_sampled_actio
     torch.testing.assert_close(ours, loss.actor_loss(batch)[0] + 0.5 * gap)
     ours.backward()  # the term trains the actor only
     assert all(p.grad is None for p in loss.qvalue_network_params.values(True, True))
-    with pytest.raises(ValueError, match="greedy_weight, greedy_local_sigma must be >= 0"):
+    with pytest.raises(ValueError, match="greedy_weight must be >= 0"):
         make_update(greedy_weight=-1.0)
-    with pytest.raises(ValueError, match="greedy_weight, greedy_local_sigma must be >= 0"):
-        make_update(greedy_local_sigma=-0.1)
 
 
 def test_the_averaged_actor_is_a_moving_average_of_the_actor_after_each_actor_step():

@@ -77,9 +77,6 @@ greedy_actor_weight: 0.0       # a second actor loss, this times the squared dis
                                # action (Simmons-Edler et al. 2019; not in the paper; 0: off)
 greedy_actor_candidates: 32    # ... uniform actions per state
 greedy_actor_states: 256       # ... states per batch
-greedy_actor_local_sigma: 0.0  # > 0: half of the candidates Gaussian around the actor's action
-                               # with this std instead, so the best one keeps to one side where
-                               # two distant actions are about as good (0: all uniform)
 actor_average: 0.0             # decay of a moving average of the actor's weights, updated after
                                # every actor step; the average is the actor evaluated, selected
                                # and saved, the actor itself still explores and is trained
