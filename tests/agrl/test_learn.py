@@ -565,6 +565,15 @@ SHORT = ["learn.env_steps=2880", "learn.updates_per_step=0.5", "learn.eval_every
 SHORT += ["learn.checkpoint_every=2880"]
 
 
+def _assert_trained_alike(run_dir, plain):
+    """Both runs' metrics.csv agree on everything but the timings."""
+    rows, plain_rows = read_csv(run_dir / "metrics.csv"), read_csv(plain / "metrics.csv")
+    deterministic = [k for k in rows[0] if k not in ("seconds", "charts/SPS")]
+    assert [[r[k] for k in deterministic] for r in rows] == [
+        [r[k] for k in deterministic] for r in plain_rows
+    ]
+
+
 @pytest.fixture(scope="module")
 def short_run(room_run, open_room, compose_config, tmp_path_factory):
     """A short run of the room's recipe: what the runs that only add a way of choosing or
@@ -586,11 +595,7 @@ def test_the_actor_best_on_the_validation_targets_is_the_one_reported_and_saved(
     result = run_learn(cfg, run_dir, logger=scalars)
 
     # validating draws nothing from the training's random streams: the same run otherwise
-    rows, plain_rows = read_csv(run_dir / "metrics.csv"), read_csv(plain / "metrics.csv")
-    deterministic = [k for k in rows[0] if k not in ("seconds", "charts/SPS")]
-    assert [[r[k] for k in deterministic] for r in rows] == [
-        [r[k] for k in deterministic] for r in plain_rows
-    ]
+    _assert_trained_alike(run_dir, plain)
     validation = {step: value for name, value, step in scalars.logged if name == "select/success"}
     assert sorted(validation) == [960, 1920, 2880]
     assert len(set(validation.values())) > 1  # the actor changed: there was something to choose
@@ -631,11 +636,7 @@ def test_final_actor_steps_on_the_final_critics_are_validated_for_the_selection(
     result = run_learn(cfg, run_dir, logger=scalars)
 
     # the training itself is the plain run's; then three more validations at its end
-    rows, plain_rows = read_csv(run_dir / "metrics.csv"), read_csv(short_run / "metrics.csv")
-    deterministic = [k for k in rows[0] if k not in ("seconds", "charts/SPS")]
-    assert [[r[k] for k in deterministic] for r in rows] == [
-        [r[k] for k in deterministic] for r in plain_rows
-    ]
+    _assert_trained_alike(run_dir, short_run)
     steps = [step for name, _, step in scalars.logged if name == "select/success"]
     assert steps == [960, 1920, 2880, 2880, 2880, 2880]
     success = [v for name, v, _ in scalars.logged if name == "select/success"]
