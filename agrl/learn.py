@@ -768,8 +768,8 @@ def final_actor_steps(
     change, the actor validated every ``learn.final_validate_every`` of them (``selection``
     keeps it when it does best; not in the paper).
 
-    An actor's success can move by 20-30 points within a few hundred actor steps even on a
-    critic that stays the same (``bench/frozen_critic.py``), while its success on validation
+    An actor's success can move far within a few hundred actor steps even on a critic that
+    stays the same (``bench/frozen_critic.py`` shows it), while its success on validation
     targets and on held-out ones move together: validating more of the actors this walk goes
     through lets the selection find a better one. ``sample`` returns a replay batch prepared
     as the training's are.
