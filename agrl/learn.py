@@ -43,6 +43,7 @@ import os
 import shutil
 import time
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -760,7 +761,7 @@ class ActorSelection:
 def final_actor_steps(
     cfg: DictConfig,
     agent: Agent,
-    sample: Any,
+    sample: Callable[[], TensorDictBase],
     selection: ActorSelection,
     frames: int,
 ) -> None:
@@ -904,7 +905,8 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
     computed += [("next", key) for key in computed]
     loss_keys = [key for key in agent.update.loss.in_keys if key not in computed]
     buffer, stored_keys = make_buffer(cfg, env, loss_keys, reward_keys)
-    behaviour = NoiselessRobots(agent.policy, agent.actor, noiseless_robots(cfg))
+    noiseless = noiseless_robots(cfg)
+    behaviour = NoiselessRobots(agent.policy, agent.actor, noiseless) if noiseless else agent.policy
     collector, guide = make_collector(cfg, env, behaviour, archive)
     evaluation = LearnEvaluation(cfg, goal_model, archive, run_dir, logger)
     selection = ActorSelection(cfg, goal_model, logger) if learn.select_every else None
