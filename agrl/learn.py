@@ -518,6 +518,13 @@ def noiseless_robots(cfg: DictConfig) -> int:
     return round(cfg.learn.noiseless_fraction * cfg.learn.num_envs)
 
 
+def make_visited_states(cfg: DictConfig) -> TensorDictReplayBuffer:
+    """The last ``learn.greedy_actor_noiseless_states`` transitions of the robots without
+    noise (first in, first out), ``learn.greedy_actor_states`` of them per sample."""
+    storage = LazyTensorStorage(cfg.learn.greedy_actor_noiseless_states, device=cfg.device)
+    return TensorDictReplayBuffer(storage=storage, batch_size=cfg.learn.greedy_actor_states)
+
+
 def make_actor_critic(cfg: DictConfig, env: Any) -> tuple[TensorDictModule, TensorDictModule]:
     """The actor and twin critics of ``learn.actor_hidden``/``critic_hidden`` for ``env``'s
     observation, policy goal and action (the networks ``actor.pt`` holds the actor of)."""
@@ -570,6 +577,7 @@ def make_agent(cfg: DictConfig, env: Any, goal_model: GoalModel) -> Agent:
         greedy_weight=learn.greedy_actor_weight,
         greedy_candidates=learn.greedy_actor_candidates,
         greedy_states=learn.greedy_actor_states,
+        visited_greedy_weight=learn.greedy_actor_noiseless_weight,
         actor_average=learn.actor_average,
         actor_lr_end=learn.actor_lr_end,
         actor_lr_steps=max(1, actor_steps(cfg, env)),
@@ -764,6 +772,7 @@ def final_actor_steps(
     sample: Callable[[], TensorDictBase],
     selection: ActorSelection,
     frames: int,
+    visited: Callable[[], TensorDictBase] | None = None,
 ) -> None:
     """``learn.final_actor_steps`` more actor steps on the final critics, which no longer
     change, the actor validated every ``learn.final_validate_every`` of them (``selection``
@@ -773,13 +782,14 @@ def final_actor_steps(
     stays the same (``bench/frozen_critic.py`` shows it), while its success on validation
     targets and on held-out ones move together: validating more of the actors this walk goes
     through lets the selection find a better one. ``sample`` returns a replay batch prepared
-    as the training's are.
+    as the training's are; ``visited``, the noise-free robots' states for the greedy term
+    of ``learn.greedy_actor_noiseless_weight`` (those of the last batches).
     """
     learn = cfg.learn
     update = agent.update
     bar = progress_bar(total=learn.final_actor_steps, desc="final actor steps", unit="step")
     for step in range(1, learn.final_actor_steps + 1):
-        update.actor_loss(sample()).backward()
+        update.actor_loss(sample(), None if visited is None else visited()).backward()
         update.actor_optimizer.step()
         update.actor_optimizer.zero_grad(set_to_none=True)
         if step % learn.final_validate_every == 0 or step == learn.final_actor_steps:
@@ -796,6 +806,7 @@ def _training_state(
     guide: Any,
     selection: ActorSelection | None,
     progress: Progress,
+    visited: TensorDictReplayBuffer | None = None,
 ) -> dict[str, Any]:
     """Everything a checkpoint holds besides the replay buffer."""
     state = {
@@ -812,6 +823,8 @@ def _training_state(
         state["guide_rng"] = guide.rng_state()
     if selection is not None:
         state["selection"] = selection.state
+    if visited is not None:
+        state["visited_states"] = visited.state_dict()
     return state
 
 
@@ -822,6 +835,7 @@ def _restore(
     env: Any,
     guide: Any,
     selection: ActorSelection | None,
+    visited: TensorDictReplayBuffer | None = None,
 ) -> Progress:
     """Puts a checkpoint's state back into the parts and returns its progress."""
     agent.update.load_state_dict(state["update"])
@@ -835,6 +849,8 @@ def _restore(
         guide.set_rng_state(state["guide_rng"])
     if selection is not None and "selection" in state:
         selection.state = state["selection"]
+    if visited is not None and "visited_states" in state:
+        visited.load_state_dict(state["visited_states"])
     return Progress(**state["progress"])
 
 
@@ -891,6 +907,18 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
             f"learn.final_actor_steps={learn.final_actor_steps} validates the actors it trains: "
             "it needs learn.select_every > 0"
         )
+    if learn.greedy_actor_noiseless_weight and not noiseless_robots(cfg):
+        raise ValueError(
+            f"learn.greedy_actor_noiseless_weight={learn.greedy_actor_noiseless_weight} acts "
+            "on the states of the robots without noise: it needs learn.noiseless_fraction > 0"
+        )
+    if learn.greedy_actor_noiseless_weight:
+        per_batch = noiseless_robots(cfg) * cfg.env.max_steps
+        if learn.greedy_actor_noiseless_states < per_batch:
+            raise ValueError(
+                f"learn.greedy_actor_noiseless_states={learn.greedy_actor_noiseless_states} is "
+                f"less than the {per_batch} transitions the robots without noise make per batch"
+            )
     goal_model = load_goal_model(run_dir / GOAL_MODEL_FILE, device=cfg.device)
     seed_torch(cfg.seed, "learn")
     archive = _archive(cfg, run_dir)
@@ -907,13 +935,15 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
     buffer, stored_keys = make_buffer(cfg, env, loss_keys, reward_keys)
     noiseless = noiseless_robots(cfg)
     behaviour = NoiselessRobots(agent.policy, agent.actor, noiseless) if noiseless else agent.policy
+    visited = make_visited_states(cfg) if learn.greedy_actor_noiseless_weight else None
     collector, guide = make_collector(cfg, env, behaviour, archive)
     evaluation = LearnEvaluation(cfg, goal_model, archive, run_dir, logger)
     selection = ActorSelection(cfg, goal_model, logger) if learn.select_every else None
     checkpointer = Checkpointer(run_dir)
     progress = Progress(next_eval=learn.eval_every, next_checkpoint=learn.checkpoint_every)
     if cfg.resume and checkpointer.exists():
-        progress = _restore(checkpointer.load(buffer), agent, collector, env, guide, selection)
+        state = checkpointer.load(buffer)
+        progress = _restore(state, agent, collector, env, guide, selection, visited)
 
     def replay_batch() -> TensorDictBase:
         """A sampled batch, its rewards made current and rewritten (``learn.geodesic``)."""
@@ -921,6 +951,15 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
         for rewrite in rewrites:
             sample = rewrite(sample)
         return sample
+
+    def visited_batch() -> TensorDictBase:
+        """States the noise-free robots visited lately, rewritten as replayed ones are."""
+        sample = visited.sample()
+        for rewrite in rewrites:
+            sample = rewrite(sample)
+        return sample
+
+    visited_sampler = visited_batch if visited is not None else None
 
     bar = progress_bar(
         total=learn.env_steps, initial=progress.frames, desc="learn", unit="step", mininterval=1.0
@@ -931,6 +970,8 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
         progress.frames += batch.numel()
         transitions = batch if n_step is None else n_step(batch)
         buffer.extend(transitions.select(*stored_keys).reshape(-1))
+        if visited is not None:
+            visited.extend(transitions[:noiseless].select(*stored_keys).reshape(-1))
         agent.policy[-1].step(batch.numel())
         train = {
             "train/reward": float(batch["next", "reward"].mean()),
@@ -942,7 +983,7 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
         sampled_rewards.update(progress.frames)  # for the next episodes and the updates below
         if progress.frames > learn.warmup_frames:
             steps = round(learn.updates_per_step * batch.numel())
-            losses = [agent.update(replay_batch()) for _ in range(steps)]
+            losses = [agent.update(replay_batch(), visited_sampler) for _ in range(steps)]
             progress.updates += steps
             train.update(_mean_losses(losses))
         elapsed = time.perf_counter() - tic
@@ -960,7 +1001,7 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
             last = progress.frames >= learn.env_steps
             selection(agent.evaluated_actor, progress.frames, last=last)
         if progress.frames >= progress.next_checkpoint:
-            state = _training_state(agent, collector, env, guide, selection, progress)
+            state = _training_state(agent, collector, env, guide, selection, progress, visited)
             checkpointer.save(state, buffer, progress.frames)
             progress.next_checkpoint += learn.checkpoint_every
         bar.update(progress.frames - bar.n)
@@ -968,5 +1009,5 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
     bar.close()
     collector.shutdown()
     if learn.final_actor_steps:
-        final_actor_steps(cfg, agent, replay_batch, selection, progress.frames)
+        final_actor_steps(cfg, agent, replay_batch, selection, progress.frames, visited_sampler)
     return _write_outputs(cfg, run_dir, logger, agent, evaluation, selection, progress)

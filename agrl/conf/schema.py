@@ -307,6 +307,8 @@ class LearnConfig:
     greedy_actor_weight: float = _bounded(ge=0)
     greedy_actor_candidates: int = _bounded(ge=1)
     greedy_actor_states: int = _bounded(ge=1)
+    greedy_actor_noiseless_weight: float = _bounded(ge=0)
+    greedy_actor_noiseless_states: int = _bounded(ge=1)
     actor_average: float = _bounded(ge=0, lt=1)
     eval_every: int = _bounded(ge=1)
     eval_targets: int = _bounded(ge=1)

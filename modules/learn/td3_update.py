@@ -9,6 +9,7 @@ measures it against a bare-PyTorch TD3 on the same networks.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import torch
@@ -75,6 +76,11 @@ class TD3Update:
             pushing against an obstacle moves nowhere whatever it turns), it never leaves.
         greedy_candidates: uniform actions drawn per state for that term.
         greedy_states: states of each batch it is computed on.
+        visited_greedy_weight: weight of the same term on the states passed to a call as
+            ``visited`` (0: none), e.g. those the noise-free actor visits from where
+            evaluation starts. Replayed states are spread over everything the exploring
+            robots did; the places where the deterministic actor stops are rare among them,
+            while a stopped robot fills its own episode with them.
         actor_average: decay of an exponential moving average of the actor's weights,
             updated after every actor step (0: none). The average (:attr:`averaged_actor`)
             is a policy of its own that the updates never act through: where the actor
@@ -132,6 +138,7 @@ class TD3Update:
         greedy_weight: float = 0.0,
         greedy_candidates: int = 32,
         greedy_states: int = 256,
+        visited_greedy_weight: float = 0.0,
         actor_average: float = 0.0,
         actor_lr_end: float | None = None,
         actor_lr_steps: int = 1,
@@ -195,22 +202,33 @@ class TD3Update:
         self._first_critic_params = self.loss.qvalue_network_params[0].detach()
         self.policy_delay = policy_delay
         self.num_updates = 0
-        if not greedy_weight >= 0 or greedy_candidates < 1 or greedy_states < 1:
+        if (
+            not greedy_weight >= 0
+            or not visited_greedy_weight >= 0
+            or greedy_candidates < 1
+            or greedy_states < 1
+        ):
             raise ValueError(
-                f"greedy_weight must be >= 0 and greedy_candidates, greedy_states >= 1, got "
-                f"{greedy_weight!r}, {greedy_candidates!r}, {greedy_states!r}"
+                f"greedy_weight, visited_greedy_weight must be >= 0 and greedy_candidates, "
+                f"greedy_states >= 1, got {greedy_weight!r}, {visited_greedy_weight!r}, "
+                f"{greedy_candidates!r}, {greedy_states!r}"
             )
         self.greedy_weight = float(greedy_weight)
         self.greedy_candidates = int(greedy_candidates)
         self.greedy_states = int(greedy_states)
+        self.visited_greedy_weight = float(visited_greedy_weight)
 
-    def __call__(self, batch: TensorDictBase) -> TensorDict:
+    def __call__(
+        self, batch: TensorDictBase, visited: Callable[[], TensorDictBase] | None = None
+    ) -> TensorDict:
         """One critic step, plus an actor step and target update every ``policy_delay`` calls.
 
         Args:
             batch: transitions with the actor's and critic's inputs, ``"action"``, and
                 ``("next", ...)`` entries: the actor's inputs, ``"reward"``, ``"done"``,
                 ``"terminated"`` (TD3 bootstraps through truncations).
+            visited: returns states with the actor's and critic's inputs for the greedy
+                term of ``visited_greedy_weight``; called on actor steps only (None: none).
 
         Returns:
             Detached scalars: ``"loss_qvalue"``, ``"q_value"`` (mean predicted Q), and
@@ -220,7 +238,7 @@ class TD3Update:
         metrics = {"loss_qvalue": loss_qvalue, "q_value": q_value}
         self.num_updates += 1
         if self.num_updates % self.policy_delay == 0:
-            loss_actor = self.actor_loss(batch)
+            loss_actor = self.actor_loss(batch, None if visited is None else visited())
             loss_actor.backward()
             self.actor_optimizer.step()
             self.actor_optimizer.zero_grad(set_to_none=True)
@@ -250,8 +268,11 @@ class TD3Update:
         self.critic_optimizer.zero_grad(set_to_none=True)
         return loss_qvalue.detach(), info["pred_value"].mean()
 
-    def actor_loss(self, batch: TensorDictBase) -> torch.Tensor:
-        """TD3's actor loss ``-mean Q1(s, pi(s))``, through the first critic only.
+    def actor_loss(
+        self, batch: TensorDictBase, visited: TensorDictBase | None = None
+    ) -> torch.Tensor:
+        """TD3's actor loss ``-mean Q1(s, pi(s))``, through the first critic only (with the
+        greedy terms on ``batch`` and on ``visited``, when their weights are set).
 
         The value of ``TD3Loss.actor_loss``, which also evaluates the second critic (and, with
         ``deactivate_vmap``, backpropagates zeros through it) although only the first counts.
@@ -259,12 +280,17 @@ class TD3Update:
         themselves, so they need no swapping in.
         """
         loss = self.loss
-        actor_output = loss.actor_network(batch.select(*loss.actor_network.in_keys, strict=False))
+        in_keys = loss.actor_network.in_keys
+        actor_output = loss.actor_network(batch.select(*in_keys, strict=False))
         with self._first_critic_params.to_module(loss.qvalue_network):
             q_value = loss.qvalue_network(actor_output).get(loss.tensor_keys.state_action_value)
-            if not self.greedy_weight:
-                return -q_value.mean()
-            return -q_value.mean() + self.greedy_weight * self._greedy_gap(actor_output)
+            total = -q_value.mean()
+            if self.greedy_weight:
+                total = total + self.greedy_weight * self._greedy_gap(actor_output)
+            if visited is not None and self.visited_greedy_weight:
+                visited_output = loss.actor_network(visited.select(*in_keys, strict=False))
+                total = total + self.visited_greedy_weight * self._greedy_gap(visited_output)
+            return total
 
     def _greedy_gap(self, actor_output: TensorDictBase) -> torch.Tensor:
         """Mean squared distance from the actor's actions to the critic's best candidates

@@ -306,6 +306,65 @@ def test_noiseless_robots_run_as_evaluation_does(
         assert (taken[k:] - bare[k:]).abs().mean() > 0.05  # exploration noise
 
 
+def test_the_greedy_term_on_the_noiseless_robots_latest_states(
+    room_run, open_room, compose_config, tmp_path, monkeypatch
+):
+    from agrl import learn
+
+    pools, batches = [], []
+    make_visited_states = learn.make_visited_states
+    monkeypatch.setattr(
+        learn, "make_visited_states", lambda cfg: pools.append(make_visited_states(cfg)) or pools[0]
+    )
+
+    class Recording(learn.Collector):
+        def __iter__(self):
+            for batch in super().__iter__():
+                batches.append(batch.clone())
+                yield batch
+
+    monkeypatch.setattr(learn, "Collector", Recording)
+    settings = [
+        *open_room,
+        "learn.start=archive",
+        "learn.noiseless_fraction=0.25",
+        "learn.warmup_frames=0",
+        "learn.env_steps=1920",
+        "learn.checkpoint_every=1920",
+    ]
+    plain = _copy(room_run, tmp_path / "plain")
+    learn.run_learn(compose_config(*settings), plain)
+    visited = ["learn.greedy_actor_noiseless_weight=10", "learn.greedy_actor_noiseless_states=400"]
+    cfg = compose_config(*settings, *visited)
+    run_dir = _copy(room_run, tmp_path / "visited")
+    learn.run_learn(cfg, run_dir)
+    # the pool holds the latest transitions of the robots without noise, and none other
+    (pool,) = pools
+    k = learn.noiseless_robots(cfg)
+    last, before = (b[:k].reshape(-1)["state"] for b in batches[-1:-3:-1])
+    assert len(pool) == 400 and len(last) == k * cfg.env.max_steps == 240
+    kept = pool.storage[:400]["state"]
+
+    def nearest(states, among):
+        exact = "donot_use_mm_for_euclid_dist"
+        return torch.cdist(states, among, compute_mode=exact).min(1).values
+
+    assert nearest(last, kept).max() == 0  # all of the last batch's
+    assert nearest(kept, torch.cat((last, before[-160:]))).max() == 0
+    assert nearest(kept, batches[-1][k:].reshape(-1)["state"]).min() > 0
+    trained, plain_trained = torch.load(run_dir / "actor.pt"), torch.load(plain / "actor.pt")
+    assert not all(torch.equal(trained[k], plain_trained[k]) for k in trained)
+    state = torch.load(run_dir / "checkpoints" / "last" / "state.pt", weights_only=False)
+    assert "visited_states" in state
+
+    cfg.learn.greedy_actor_noiseless_states = 100
+    with pytest.raises(ValueError, match="greedy_actor_noiseless_states=100 is less than"):
+        learn.run_learn(cfg, run_dir)
+    cfg.learn.noiseless_fraction = 0.0
+    with pytest.raises(ValueError, match="needs learn.noiseless_fraction > 0"):
+        learn.run_learn(cfg, run_dir)
+
+
 @pytest.mark.parametrize("goals", ["prior", "posterior"])
 def test_training_goals_from_the_prior_or_the_posterior(
     room_run, open_room, compose_config, tmp_path, monkeypatch, goals

@@ -211,6 +211,26 @@ def test_the_greedy_actor_term_pulls_the_actor_to_the_critics_best_sampled_actio
         make_update(greedy_weight=-1.0)
 
 
+def test_the_greedy_term_on_visited_states_adds_to_the_loss_and_is_drawn_on_actor_steps():
+    update = make_update(visited_greedy_weight=2.0, greedy_candidates=16, greedy_states=32)
+    loss = update.loss
+    batch, visited = replay_batch(), replay_batch()[32:]
+    visited["observation"] = visited["observation"] + 3.0  # states the batch does not have
+    torch.manual_seed(3)
+    ours = update.actor_loss(batch, visited)
+    torch.manual_seed(3)  # the same candidates: the term is the greedy gap on those states
+    with update._first_critic_params.to_module(loss.qvalue_network):
+        gap = update._greedy_gap(loss.actor_network(visited.select(*loss.actor_network.in_keys)))
+    torch.testing.assert_close(ours, update.actor_loss(batch) + 2.0 * gap)
+    assert gap > 0
+    drawn = []
+    for _ in range(4):  # two critic-only calls, two actor steps
+        update(batch, lambda: drawn.append(1) or visited)
+    assert len(drawn) == 2
+    with pytest.raises(ValueError, match="visited_greedy_weight must be >= 0"):
+        make_update(visited_greedy_weight=-1.0)
+
+
 def test_the_averaged_actor_is_a_moving_average_of_the_actor_after_each_actor_step():
     batch = replay_batch()
     plain = make_update()

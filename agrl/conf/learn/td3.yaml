@@ -77,6 +77,12 @@ greedy_actor_weight: 0.0       # a second actor loss, this times the squared dis
                                # action (Simmons-Edler et al. 2019; not in the paper; 0: off)
 greedy_actor_candidates: 32    # ... uniform actions per state
 greedy_actor_states: 256       # ... states per batch
+greedy_actor_noiseless_weight: 0.0  # the same term, this times, on greedy_actor_states of the
+                               # last greedy_actor_noiseless_states transitions of the robots
+                               # without noise (learn.noiseless_fraction): where the evaluated
+                               # actor stops, which replayed states seldom show (not in the
+                               # paper; 0: off)
+greedy_actor_noiseless_states: 12800  # ... how many of their latest transitions are kept
 actor_average: 0.0             # decay of a moving average of the actor's weights, updated after
                                # every actor step; the average is the actor evaluated, selected
                                # and saved, the actor itself still explores and is trained
