@@ -10,8 +10,15 @@ in training (relabelled, rewards made current and rewritten), at the actor's rat
 ``--lr``. Every ``--every`` steps it prints the actor's success on the run's validation
 targets (``learn.select_seed``) and on its held-out targets (``learn.eval_seed``).
 
-Usage: ``python bench/frozen_critic.py RUN_DIR [--steps 4000] [--every 1000] [--lr LR]`` on
-the directory of an ``agrl run`` that wrote checkpoints (``learn.checkpoint_every``).
+With ``--visited-weight W``, the actor loss also has the greedy term, W times, on states the
+bare actor visits from the start pose: every ``--collect-every`` actor steps all training
+robots run one episode from there without noise toward training goals, and the latest
+``--pool`` of their transitions are kept (what ``learn.greedy_actor_noiseless_weight`` does
+with the noiseless robots of a run).
+
+Usage: ``python bench/frozen_critic.py RUN_DIR [--steps 4000] [--every 1000] [--lr LR]
+[--visited-weight 10 --collect-every 250 --pool 40000]`` on the directory of an ``agrl
+run`` that wrote checkpoints (``learn.checkpoint_every``).
 """
 
 from __future__ import annotations
@@ -22,9 +29,16 @@ from pathlib import Path
 
 import torch
 from critic_greedy import load_checkpoint
+from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from agrl.evaluate import Evaluator
-from agrl.learn import ActorSelection, SampledRewards, make_geodesic
+from agrl.learn import (
+    ActorSelection,
+    SampledRewards,
+    make_geodesic,
+    make_train_env,
+    make_visited_states,
+)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -33,6 +47,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--steps", type=int, default=4000, help="actor steps")
     parser.add_argument("--every", type=int, default=1000, help="actor steps between reports")
     parser.add_argument("--lr", type=float, default=None, help="the actor's rate (the run's)")
+    parser.add_argument("--visited-weight", type=float, default=0.0, help="greedy term's")
+    parser.add_argument("--collect-every", type=int, default=250, help="actor steps")
+    parser.add_argument("--pool", type=int, default=40000, help="visited transitions kept")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     cfg, goal_model, archive, env, agent, buffer = load_checkpoint(args.run_dir)
@@ -44,6 +61,26 @@ def main(argv: list[str] | None = None) -> None:
     rewrites = [m for m in make_geodesic(cfg, archive) if m is not None]
     validation = ActorSelection(cfg, goal_model, None).evaluator
     held_out = Evaluator(cfg, goal_model, waypoints=False)
+    update.visited_greedy_weight = args.visited_weight
+    visited = None
+    if args.visited_weight:
+        cfg.learn.noiseless_fraction = 1.0  # every robot from the start pose
+        cfg.learn.greedy_actor_noiseless_states = args.pool
+        pinned_env = make_train_env(cfg, goal_model, archive)
+        visited = make_visited_states(cfg)
+
+    def collect() -> None:
+        with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+            episodes = pinned_env.rollout(
+                pinned_env.base_env.max_steps, agent.actor, break_when_any_done=False
+            )
+        visited.extend(episodes.reshape(-1))
+
+    def visited_batch():
+        sample = visited.sample()
+        for rewrite in rewrites:
+            sample = rewrite(sample)
+        return sample
 
     def report(steps: int, seconds: float) -> None:
         with torch.no_grad():
@@ -58,10 +95,12 @@ def main(argv: list[str] | None = None) -> None:
     report(0, 0.0)
     tic = time.perf_counter()
     for step in range(1, args.steps + 1):
+        if visited is not None and step % args.collect_every == 1 % args.collect_every:
+            collect()
         sample = sampled_rewards.fresh(buffer.sample())
         for rewrite in rewrites:
             sample = rewrite(sample)
-        update.actor_loss(sample).backward()
+        update.actor_loss(sample, None if visited is None else visited_batch()).backward()
         update.actor_optimizer.step()
         update.actor_optimizer.zero_grad(set_to_none=True)
         if step % args.every == 0:
