@@ -29,5 +29,8 @@ learn:
   heuristic_lambda: 0.5        # HuRL's short horizon behind that shaping
   critic_geodesic: true        # the critics (not the actor) see that distance and its direction
   greedy_actor_weight: 10.0    # the actor also regressed onto its critic's best sampled action
+  noiseless_fraction: 0.25     # a quarter of the robots from the start pose, without noise ...
+  greedy_actor_noiseless_weight: 10.0  # ... and that term also on where they went lately
   actor_hidden: [256, 256]
   select_every: 25600          # the actor that does best on validation targets is reported
+  final_actor_steps: 3000      # ... among those too of more actor steps on the final critics
