@@ -17,7 +17,9 @@ The recipe, top to bottom (every hyper-parameter is in ``agrl/conf/learn/td3.yam
    (n-step ones with ``learn.n_step``), their rewards kept current by :class:`SampledRewards`
    and, with ``learn.geodesic``, rewritten from the distance through explored space (with
    ``learn.critic_geodesic`` that distance and its direction are also inputs of the critic:
-   :func:`make_geodesic`);
+   :func:`make_geodesic`); with ``learn.greedy_actor_noiseless_weight`` the actor's greedy
+   term also acts on the latest transitions of the robots without noise
+   (:func:`make_visited_states`);
 5. :class:`LearnEvaluation`: every ``eval_every`` env steps the deterministic policy is
    evaluated on held-out targets (:class:`~agrl.evaluate.Evaluator`; with ``env.waypoints``
    also following waypoints planned through the exploration archive), and every
