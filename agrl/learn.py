@@ -909,13 +909,13 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
             f"learn.final_actor_steps={learn.final_actor_steps} validates the actors it trains: "
             "it needs learn.select_every > 0"
         )
-    if learn.greedy_actor_noiseless_weight and not noiseless_robots(cfg):
-        raise ValueError(
-            f"learn.greedy_actor_noiseless_weight={learn.greedy_actor_noiseless_weight} acts "
-            "on the states of the robots without noise: it needs learn.noiseless_fraction > 0"
-        )
     if learn.greedy_actor_noiseless_weight:
         per_batch = noiseless_robots(cfg) * cfg.env.max_steps
+        if not per_batch:
+            raise ValueError(
+                f"learn.greedy_actor_noiseless_weight={learn.greedy_actor_noiseless_weight} acts "
+                "on the states of the robots without noise: it needs learn.noiseless_fraction > 0"
+            )
         if learn.greedy_actor_noiseless_states < per_batch:
             raise ValueError(
                 f"learn.greedy_actor_noiseless_states={learn.greedy_actor_noiseless_states} is "
@@ -947,19 +947,19 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
         state = checkpointer.load(buffer)
         progress = _restore(state, agent, collector, env, guide, selection, visited)
 
-    def replay_batch() -> TensorDictBase:
-        """A sampled batch, its rewards made current and rewritten (``learn.geodesic``)."""
-        sample = sampled_rewards.fresh(buffer.sample())
+    def rewritten(sample: TensorDictBase) -> TensorDictBase:
+        """``sample`` with its rewards (and critic inputs) rewritten (``learn.geodesic``)."""
         for rewrite in rewrites:
             sample = rewrite(sample)
         return sample
 
+    def replay_batch() -> TensorDictBase:
+        """A sampled batch, its rewards made current and rewritten."""
+        return rewritten(sampled_rewards.fresh(buffer.sample()))
+
     def visited_batch() -> TensorDictBase:
         """States the noise-free robots visited lately, rewritten as replayed ones are."""
-        sample = visited.sample()
-        for rewrite in rewrites:
-            sample = rewrite(sample)
-        return sample
+        return rewritten(visited.sample())
 
     visited_sampler = visited_batch if visited is not None else None
 
