@@ -433,10 +433,10 @@ def test_geodesic_rewards_are_what_the_updates_learn_from(
     sampled, discounts = [], set()
     update = TD3Update.__call__
 
-    def recording_update(self, batch):
+    def recording_update(self, batch, visited=None):
         sampled.append(batch.select(*keys, strict=False).clone())
         discounts.add(round(float(self.loss.value_estimator.gamma), 6))
-        return update(self, batch)
+        return update(self, batch, visited)
 
     monkeypatch.setattr(TD3Update, "__call__", recording_update)
     run_dir = _copy(room_run, tmp_path)
@@ -469,9 +469,9 @@ def test_the_critic_learns_from_the_geodesic_features_and_the_actor_acts_without
     sampled = []
     update = TD3Update.__call__
 
-    def recording_update(self, batch):
+    def recording_update(self, batch, visited=None):
         sampled.append(batch.clone())
-        return update(self, batch)
+        return update(self, batch, visited)
 
     monkeypatch.setattr(TD3Update, "__call__", recording_update)
     run_dir = _copy(room_run, tmp_path)
@@ -523,11 +523,11 @@ def test_n_step_rewards_follow_the_relabelled_goal(
     sampled = []
     update = TD3Update.__call__
 
-    def recording_update(self, batch):
+    def recording_update(self, batch, visited=None):
         sampled.append(
             batch.select("goal_state", WINDOW_KEY, STEPS_KEY, ("next", "reward")).clone()
         )
-        return update(self, batch)
+        return update(self, batch, visited)
 
     monkeypatch.setattr(TD3Update, "__call__", recording_update)
     run_dir = _copy(room_run, tmp_path)
@@ -560,9 +560,9 @@ def test_geodesic_shaping_of_n_step_transitions_spans_their_steps(
     sampled = []
     update = TD3Update.__call__
 
-    def recording_update(self, batch):
+    def recording_update(self, batch, visited=None):
         sampled.append(batch.select(*keys, ("next", "reward")).clone())
-        return update(self, batch)
+        return update(self, batch, visited)
 
     monkeypatch.setattr(TD3Update, "__call__", recording_update)
     run_dir = _copy(room_run, tmp_path)
