@@ -44,7 +44,10 @@ RUNS: dict[str, list[str]] = {  # name -> overrides of agrl's config
         for env in ENVS
         for space in ("vae", "vqvae", "joint")
     },
-    **{f"experiment={e}": [f"experiment={e}"] for e in ("paper", "original", "direct")},
+    **{
+        f"experiment={e}": [f"experiment={e}"]
+        for e in ("paper", "original", "direct", "direct_vqvae")
+    },
     **{f"experiment={e}_arm": [f"experiment={e}_arm"] for e in ("paper", "original")},
     **{
         f"experiment=[{space},{e}]": [f"experiment=[{space},{e}]"]

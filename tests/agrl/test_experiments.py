@@ -3,12 +3,15 @@
 settings tuned here (`dots_distill`, `maze`, `alley`, `arm`...). What each composes to is
 pinned in test_composed_configs.py."""
 
+import json
+
 import pytest
 import yaml
 
 from agrl.artifacts import read_csv
 from agrl.cli import CONF_DIR, CONFIG_ERROR, main
 from agrl.conf.schema import config_errors
+from agrl.modules import load_goal_model
 
 
 @pytest.mark.parametrize(
@@ -66,6 +69,19 @@ def test_an_experiment_for_another_goal_space_is_refused(tmp_path, capsys):
     args = ["run", f"run_dir={tmp_path}", "experiment=arm", "goal_space=vqvae"]
     assert main(args) == CONFIG_ERROR  # the arm's VAE settings do not fit a VQ-VAE
     assert "goal_space.model.latent_dim: unknown key" in capsys.readouterr().err
+
+
+def test_the_direct_learning_runs_on_the_vqvae_goal_space(tmp_path, tiny):
+    run_dir = tmp_path / "direct_vqvae"
+    tiny = [o for o in tiny if not o.startswith("experiment=")]
+    final = ["learn.final_actor_steps=20", "learn.final_validate_every=10"]
+    assert main(["run", "experiment=direct_vqvae", f"run_dir={run_dir}", *tiny, *final]) == 0
+    model = load_goal_model(run_dir / "goal_model.pt")
+    assert model.code_dim == 10  # the policy sees the VQ-VAE's one-hot code
+    selected = json.loads((run_dir / "eval.json").read_text())["selected"]
+    assert selected["final_actor_steps"] in (0, 10, 20)  # the final steps validated too
+    select = (run_dir / "logs" / "scalars" / "select" / "success.csv").read_text().splitlines()
+    assert len(select) == 1 + 2  # at the end of the budget, then after 10 and 20 actor steps
 
 
 def test_the_command_line_wins_over_an_experiment(compose_config):
