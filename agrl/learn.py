@@ -329,27 +329,71 @@ class SampledRewards:
         return batch
 
 
-def make_geodesic(
-    cfg: DictConfig, archive: CellArchive | None
-) -> tuple[GeodesicReward | None, GeodesicFeatures | None]:
-    """The rewriting of sampled rewards of ``learn.geodesic`` (None when ``none``) and the
-    critic's features of ``learn.critic_geodesic`` (None when off), both from the distance
+GEODESIC_DISTANCE_KEY = "geodesic_distance"  # the features' distances, which the reward reads
+
+
+@dataclasses.dataclass
+class GeodesicRewrites:
+    """The rewrites of sampled transitions by the distance through explored space, after
+    relabelling: the critic's features of ``learn.critic_geodesic`` and the reward of
+    ``learn.geodesic`` (either None when off). The features go first: the reward reads the
+    distances they write instead of looking each up again."""
+
+    features: GeodesicFeatures | None = None
+    reward: GeodesicReward | None = None
+
+    def __call__(self, batch: TensorDictBase) -> TensorDictBase:
+        """``batch`` with its critic inputs and rewards rewritten (in place)."""
+        for rewrite in (self.features, self.reward):
+            if rewrite is not None:
+                batch = rewrite(batch)
+        return batch
+
+    def critic_inputs(self, batch: TensorDictBase) -> TensorDictBase:
+        """``batch`` with the critic's features of ``s`` alone (in place): what scoring
+        actions at ``s`` reads (no reward, nothing of ``s'``)."""
+        return batch if self.features is None else self.features.states_only(batch)
+
+    @property
+    def keys(self) -> list[NestedKey]:
+        """The entries of a transition they read (a replay buffer must store them)."""
+        rewrites = [rewrite for rewrite in (self.features, self.reward) if rewrite is not None]
+        return [key for rewrite in rewrites for key in rewrite.keys]
+
+    @property
+    def written(self) -> list[NestedKey]:
+        """The critic inputs they write (a replay buffer need not store them)."""
+        if self.features is None:
+            return []
+        return [self.features.features_key, ("next", self.features.features_key)]
+
+
+def make_geodesic(cfg: DictConfig, archive: CellArchive | None) -> GeodesicRewrites:
+    """The rewrites of ``learn.geodesic`` (the reward; none when ``none``) and of
+    ``learn.critic_geodesic`` (the critic's features; none when off), both from the distance
     through the archive's graph of the env's waypoint settings (``env.waypoints``: its link
     radius and clearance costs; ``enabled`` only concerns evaluation)."""
     learn = cfg.learn
     if learn.geodesic == "none" and not learn.critic_geodesic:
-        return None, None
+        return GeodesicRewrites()
     setting = "geodesic" if learn.geodesic != "none" else "critic_geodesic"
     planner = make_planner(_archive_graph_settings(cfg, setting), archive.goals)
+    shared = GEODESIC_DISTANCE_KEY if learn.geodesic != "none" and learn.critic_geodesic else None
+    features = None
+    if learn.critic_geodesic:
+        features = GeodesicFeatures(
+            planner.distances_and_directions, scale=planner.diameter, distance_key=shared
+        )
     reward = None
     if learn.geodesic != "none":
         reward = GeodesicReward(
-            planner.distances, learn.geodesic, gamma=learn.gamma, scale=learn.geodesic_scale
+            planner.distances,
+            learn.geodesic,
+            gamma=learn.gamma,
+            scale=learn.geodesic_scale,
+            distance_key=shared,
         )
-    features = None
-    if learn.critic_geodesic:
-        features = GeodesicFeatures(planner.distances_and_directions, scale=planner.diameter)
-    return reward, features
+    return GeodesicRewrites(features, reward)
 
 
 def td_discount(learn: DictConfig) -> float:
@@ -928,12 +972,10 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
     agent = make_agent(cfg, env, goal_model)
     n_step = NStepTransitions(learn.n_step, learn.gamma) if learn.n_step > 1 else None
     sampled_rewards = SampledRewards(cfg, env, n_step)
-    rewrites = [m for m in make_geodesic(cfg, archive) if m is not None]  # after relabelling
-    reward_keys = sampled_rewards.keys + [key for m in rewrites for key in m.keys]
+    geodesic = make_geodesic(cfg, archive)
+    reward_keys = sampled_rewards.keys + geodesic.keys
     reward_keys += n_step.keys if n_step is not None else []
-    computed = [m.features_key for m in rewrites if isinstance(m, GeodesicFeatures)]
-    computed += [("next", key) for key in computed]
-    loss_keys = [key for key in agent.update.loss.in_keys if key not in computed]
+    loss_keys = [key for key in agent.update.loss.in_keys if key not in geodesic.written]
     buffer, stored_keys = make_buffer(cfg, env, loss_keys, reward_keys)
     noiseless = noiseless_robots(cfg)
     behaviour = NoiselessRobots(agent.policy, agent.actor, noiseless) if noiseless else agent.policy
@@ -947,19 +989,14 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
         state = checkpointer.load(buffer)
         progress = _restore(state, agent, collector, env, guide, selection, visited)
 
-    def rewritten(sample: TensorDictBase) -> TensorDictBase:
-        """``sample`` with its rewards (and critic inputs) rewritten (``learn.geodesic``)."""
-        for rewrite in rewrites:
-            sample = rewrite(sample)
-        return sample
-
     def replay_batch() -> TensorDictBase:
         """A sampled batch, its rewards made current and rewritten."""
-        return rewritten(sampled_rewards.fresh(buffer.sample()))
+        return geodesic(sampled_rewards.fresh(buffer.sample()))
 
     def visited_batch() -> TensorDictBase:
-        """States the noise-free robots visited lately, rewritten as replayed ones are."""
-        return rewritten(visited.sample())
+        """States the noise-free robots visited lately, with the critic's inputs there (the
+        greedy term scores actions at them)."""
+        return geodesic.critic_inputs(visited.sample())
 
     visited_sampler = visited_batch if visited is not None else None
 

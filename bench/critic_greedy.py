@@ -46,7 +46,6 @@ from agrl.learn import (  # noqa: E402
     make_geodesic,
     make_train_env,
 )
-from agrl.modules import GeodesicFeatures  # noqa: E402
 from agrl.modules.goals.io import load_goal_model  # noqa: E402
 
 STILL_STEPS = 20  # a failure "ends still" when it moved less than one unit in these steps
@@ -59,11 +58,8 @@ def critic_greedy_controller(agent, features, grid: torch.Tensor):
     inputs = [key for key in critic.in_keys if key != "action"]
 
     def act(td: TensorDict) -> TensorDict:
-        if features is not None:  # the features of s alone: s' is set to s
-            now = td.select(features.achieved_goal_key, features.heading_key).clone()
-            step = td.select(features.goal_state_key, *now.keys()).clone()
-            step["next"] = now
-            td[features.features_key] = features(step)[features.features_key]
+        if features is not None:
+            features.states_only(td)
         n, k = td.batch_size[0], len(grid)
         scored = td.select(*inputs).unsqueeze(1).expand(n, k).reshape(-1).clone()
         scored["action"] = grid.repeat(n, 1)
@@ -104,11 +100,9 @@ def load_checkpoint(run: Path):
     archive = _archive(cfg, run)
     env = make_train_env(cfg, goal_model, archive)
     agent = make_agent(cfg, env, goal_model)
-    rewrites = [m for m in make_geodesic(cfg, archive) if m is not None]
-    computed = [m.features_key for m in rewrites if isinstance(m, GeodesicFeatures)]
-    computed += [("next", key) for key in computed]
-    loss_keys = [key for key in agent.update.loss.in_keys if key not in computed]
-    reward_keys = SampledRewards(cfg, env).keys + [key for m in rewrites for key in m.keys]
+    geodesic = make_geodesic(cfg, archive)
+    loss_keys = [key for key in agent.update.loss.in_keys if key not in geodesic.written]
+    reward_keys = SampledRewards(cfg, env).keys + geodesic.keys
     buffer, _ = make_buffer(cfg, env, loss_keys, reward_keys)
     state = Checkpointer(run).load(buffer)
     agent.update.load_state_dict(state["update"])
@@ -126,7 +120,7 @@ def main(argv: list[str] | None = None) -> None:
     torch.set_num_threads(1)
     cfg, goal_model, archive, env, agent, buffer = load_checkpoint(run)
     axis = torch.linspace(-1.0, 1.0, args.grid)
-    _, features = make_geodesic(cfg, archive)
+    features = make_geodesic(cfg, archive).features
     evaluator = Evaluator(cfg, goal_model, waypoints=False)
     controllers = {
         "actor": agent.actor,

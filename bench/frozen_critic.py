@@ -58,7 +58,7 @@ def main(argv: list[str] | None = None) -> None:
         for group in update.actor_optimizer.param_groups:
             group["lr"] = args.lr
     sampled_rewards = SampledRewards(cfg, env)
-    rewrites = [m for m in make_geodesic(cfg, archive) if m is not None]
+    geodesic = make_geodesic(cfg, archive)
     validation = ActorSelection(cfg, goal_model, None).evaluator
     held_out = Evaluator(cfg, goal_model, waypoints=False)
     update.visited_greedy_weight = args.visited_weight
@@ -77,10 +77,7 @@ def main(argv: list[str] | None = None) -> None:
         visited.extend(episodes.reshape(-1))
 
     def visited_batch():
-        sample = visited.sample()
-        for rewrite in rewrites:
-            sample = rewrite(sample)
-        return sample
+        return geodesic.critic_inputs(visited.sample())
 
     def report(steps: int, seconds: float) -> None:
         with torch.no_grad():
@@ -97,9 +94,7 @@ def main(argv: list[str] | None = None) -> None:
     for step in range(1, args.steps + 1):
         if visited is not None and step % args.collect_every == 1 % args.collect_every:
             collect()
-        sample = sampled_rewards.fresh(buffer.sample())
-        for rewrite in rewrites:
-            sample = rewrite(sample)
+        sample = geodesic(sampled_rewards.fresh(buffer.sample()))
         update.actor_loss(sample, None if visited is None else visited_batch()).backward()
         update.actor_optimizer.step()
         update.actor_optimizer.zero_grad(set_to_none=True)

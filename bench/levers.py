@@ -53,6 +53,8 @@ LEVERS: dict[str, list[str]] = {  # name -> overrides on top of experiment=origi
         "learn.batch_size=128",
     ],
     "actor 256-256": ["learn.actor_hidden=[256,256]"],
+    # every learning setting of experiment=direct (the final actor steps come after the loop)
+    "experiment direct_learn": ["experiment=direct_learn", "learn.final_actor_steps=0"],
 }
 
 

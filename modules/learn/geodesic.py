@@ -20,6 +20,8 @@ over the steps' achieved goals.
 
 :class:`GeodesicFeatures` hands the same distance, and the direction it falls in, to the
 critic as inputs (the actor never sees them), also on sampled batches after relabelling.
+Where both rewrite a batch, the features go first and write their distances
+(``distance_key``) for the reward to read: each distance is looked up once.
 """
 
 from __future__ import annotations
@@ -53,6 +55,10 @@ class GeodesicReward:
         terminated_key: where an episode ends for good, the potential of ``s'`` is 0.
         window_key: on n-step transitions, the achieved goals of the steps ahead (with
             ``"steps_to_next_obs"``); transitions without it are one-step.
+        distance_key: where the batch already holds ``d(s, g)`` (and, under ``"next"``,
+            ``d(s', g)``), ``[..., 1]``, written by a :class:`GeodesicFeatures` with the same
+            distance that ran first: read rather than looked up again (None: looked up).
+            The plain reward of n-step transitions, a sum over the steps, still looks up.
 
     Raises:
         ValueError: an unknown ``mode``, a non-positive ``scale`` or ``gamma`` outside (0, 1].
@@ -93,6 +99,7 @@ class GeodesicReward:
         reward_key: NestedKey = ("next", "reward"),
         terminated_key: NestedKey = ("next", "terminated"),
         window_key: NestedKey = WINDOW_KEY,
+        distance_key: NestedKey | None = None,
     ) -> None:
         if mode not in GEODESIC_MODES[1:]:
             raise ValueError(f"mode={mode!r}: expected one of {GEODESIC_MODES[1:]}")
@@ -109,6 +116,7 @@ class GeodesicReward:
         self.reward_key = reward_key
         self.terminated_key = terminated_key
         self.window_key = window_key
+        self.distance_key = distance_key
 
     @property
     def keys(self) -> list[NestedKey]:
@@ -129,7 +137,9 @@ class GeodesicReward:
         goal = batch.get(self.goal_state_key)
         steps = batch.get(STEPS_KEY, None)
         if self.mode == "reward":
-            if steps is None:
+            if steps is None and self.distance_key is not None:
+                reward = -batch.get(("next", self.distance_key)) / self.scale
+            elif steps is None:
                 reward = self.potential(batch.get(("next", self.achieved_goal_key)), goal)
             else:
                 window = batch.get(self.window_key)
@@ -137,10 +147,14 @@ class GeodesicReward:
                 reward = window_return(rewards, steps, self.gamma)
             batch.set(self.reward_key, reward)
             return batch
-        before = batch.get(self.achieved_goal_key)
-        after = batch.get(("next", self.achieved_goal_key))
-        both = self.potential(torch.cat((before, after)), torch.cat((goal, goal)))  # one look-up
-        before, after = both.chunk(2)
+        if self.distance_key is not None:
+            before = -batch.get(self.distance_key) / self.scale
+            after = -batch.get(("next", self.distance_key)) / self.scale
+        else:
+            before = batch.get(self.achieved_goal_key)
+            after = batch.get(("next", self.achieved_goal_key))
+            both = self.potential(torch.cat((before, after)), torch.cat((goal, goal)))
+            before, after = both.chunk(2)
         discount = self.gamma if steps is None else self.gamma**steps
         kept = (~batch.get(self.terminated_key)).to(after.dtype)
         reward = batch.get(self.reward_key) + discount * kept * after - before
@@ -170,6 +184,9 @@ class GeodesicFeatures:
         heading_key: the robot's state, whose last entry is its heading (radians).
         features_key: where the features are written (and, under ``"next"``, those of
             ``s'``).
+        distance_key: where the distances ``d(s, g)`` (and, under ``"next"``, ``d(s', g)``)
+            are also written, ``[..., 1]``, for a :class:`GeodesicReward` on the same
+            distance to read (None: not written).
 
     Raises:
         ValueError: a non-positive ``scale``.
@@ -206,6 +223,7 @@ class GeodesicFeatures:
         goal_state_key: NestedKey = "goal_state",
         heading_key: NestedKey = "state",
         features_key: NestedKey = "geodesic_features",
+        distance_key: NestedKey | None = None,
     ) -> None:
         if not scale > 0:
             raise ValueError(f"scale must be positive, got {scale!r}")
@@ -215,6 +233,7 @@ class GeodesicFeatures:
         self.goal_state_key = goal_state_key
         self.heading_key = heading_key
         self.features_key = features_key
+        self.distance_key = distance_key
 
     @property
     def keys(self) -> list[NestedKey]:
@@ -227,23 +246,45 @@ class GeodesicFeatures:
             ("next", self.heading_key),
         ]
 
+    def _features(
+        self, where: torch.Tensor, heading: torch.Tensor, goal: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """The features ``[..., 3]`` and distances ``[..., 1]`` at goal features ``where``
+        with headings ``heading`` ``[..., 1]``, toward ``goal``."""
+        distance, direction = self.distances_and_directions(where, goal)
+        cos, sin = heading.cos().squeeze(-1), heading.sin().squeeze(-1)
+        dx, dy = direction.unbind(-1)
+        forward = cos * dx + sin * dy
+        left = cos * dy - sin * dx
+        return torch.stack((distance / self.scale, forward, left), -1), distance.unsqueeze(-1)
+
     @torch.no_grad()
     def __call__(self, batch: TensorDictBase) -> TensorDictBase:
-        """``batch`` with the features of ``s`` and ``s'`` (in place)."""
+        """``batch`` with the features of ``s`` and ``s'`` (and with ``distance_key`` their
+        distances; in place)."""
         goal = batch.get(self.goal_state_key)
         where = torch.cat(
             (batch.get(self.achieved_goal_key), batch.get(("next", self.achieved_goal_key)))
         )
-        distance, direction = self.distances_and_directions(where, torch.cat((goal, goal)))
         heading = torch.cat(
             (batch.get(self.heading_key)[..., -1:], batch.get(("next", self.heading_key))[..., -1:])
         )
-        cos, sin = heading.cos(), heading.sin()
-        dx, dy = direction.unbind(-1)
-        forward = cos.squeeze(-1) * dx + sin.squeeze(-1) * dy
-        left = cos.squeeze(-1) * dy - sin.squeeze(-1) * dx
-        features = torch.stack((distance / self.scale, forward, left), -1)
-        now, after = features.chunk(2)
-        batch.set(self.features_key, now)
-        batch.set(("next", self.features_key), after)
+        features, distance = self._features(where, heading, torch.cat((goal, goal)))
+        outputs = [(self.features_key, features)]
+        if self.distance_key is not None:
+            outputs.append((self.distance_key, distance))
+        for key, value in outputs:
+            now, after = value.chunk(2)
+            batch.set(key, now)
+            batch.set(("next", key), after)
+        return batch
+
+    @torch.no_grad()
+    def states_only(self, batch: TensorDictBase) -> TensorDictBase:
+        """``batch`` with the features of ``s`` alone (in place): all a critic that scores
+        actions at ``s`` reads, for half the look-ups."""
+        heading = batch.get(self.heading_key)[..., -1:]
+        goal = batch.get(self.goal_state_key)
+        features, _ = self._features(batch.get(self.achieved_goal_key), heading, goal)
+        batch.set(self.features_key, features)
         return batch

@@ -419,12 +419,20 @@ def test_the_exp_reward_anneals_and_sampled_rewards_follow(
 
 
 @pytest.mark.parametrize(
-    ("mode", "heuristic_lambda"),
-    [("shaping", 1.0), ("reward", 1.0), ("shaping", 0.5)],
-    ids=["shaping", "reward", "shaping-short-horizon"],
+    ("mode", "heuristic_lambda", "critic_geodesic"),
+    [("shaping", 1.0, False), ("reward", 1.0, False), ("shaping", 0.5, False)]
+    + [("shaping", 1.0, True), ("reward", 1.0, True)],
+    ids=["shaping", "reward", "shaping-short-horizon", "shaping-read", "reward-read"],
 )
 def test_geodesic_rewards_are_what_the_updates_learn_from(
-    room_run, open_room, compose_config, tmp_path, monkeypatch, mode, heuristic_lambda
+    room_run,
+    open_room,
+    compose_config,
+    tmp_path,
+    monkeypatch,
+    mode,
+    heuristic_lambda,
+    critic_geodesic,
 ):
     from agrl.factories import make_planner
     from agrl.modules import TD3Update
@@ -442,6 +450,7 @@ def test_geodesic_rewards_are_what_the_updates_learn_from(
     run_dir = _copy(room_run, tmp_path)
     settings = ["reward=distance", f"learn.geodesic={mode}", "learn.geodesic_scale=50"]
     settings += [f"learn.heuristic_lambda={heuristic_lambda}"]
+    settings += [f"learn.critic_geodesic={critic_geodesic}"]  # then read from its features
     cfg = compose_config(*open_room, *settings, "learn.env_steps=2880", "learn.gamma=0.9")
     run_learn(cfg, run_dir)
     assert sampled
@@ -466,16 +475,22 @@ def test_the_critic_learns_from_the_geodesic_features_and_the_actor_acts_without
     from agrl.factories import make_planner
     from agrl.modules import TD3Update
 
-    sampled = []
+    sampled, visited_states = [], []
     update = TD3Update.__call__
 
     def recording_update(self, batch, visited=None):
         sampled.append(batch.clone())
-        return update(self, batch, visited)
+        return update(self, batch, lambda: visited_states.append(visited()) or visited_states[-1])
 
     monkeypatch.setattr(TD3Update, "__call__", recording_update)
     run_dir = _copy(room_run, tmp_path)
-    cfg = compose_config(*open_room, "learn.critic_geodesic=true", "learn.env_steps=2880")
+    noiseless = ["learn.start=archive", "learn.noiseless_fraction=0.25", "learn.warmup_frames=0"]
+    noiseless += [
+        "learn.greedy_actor_noiseless_weight=10",
+        "learn.greedy_actor_noiseless_states=400",
+    ]
+    settings = ["learn.critic_geodesic=true", "learn.env_steps=2880", *noiseless]
+    cfg = compose_config(*open_room, *settings)
     result = run_learn(cfg, run_dir)
     assert result.env_steps == 2880
     batch = sampled[-1]
@@ -484,6 +499,11 @@ def test_the_critic_learns_from_the_geodesic_features_and_the_actor_acts_without
         distance = planner.distances(batch[(*prefix, "achieved_goal")], batch["goal_state"])
         features = batch[(*prefix, "geodesic_features")]
         assert torch.allclose(features[:, 0] * planner.diameter, distance, atol=1e-3)
+    # the greedy term's states where the noise-free robots went: the features of s alone
+    states = visited_states[-1]
+    distance = planner.distances(states["achieved_goal"], states["goal_state"])
+    assert torch.allclose(states["geodesic_features"][:, 0] * planner.diameter, distance, atol=1e-3)
+    assert ("next", "geodesic_features") not in states.keys(True)
     # the saved actor is the plain one: observation and goal code in, action out
     actor_state = torch.load(run_dir / "actor.pt")
     assert all(not key.startswith("module.1") for key in actor_state)

@@ -179,6 +179,47 @@ def test_the_plain_geodesic_reward_is_minus_the_scaled_distance_after_the_step()
     assert torch.allclose(rewarded["next", "reward"], expected)
 
 
+def _headed(batch, generator):
+    """``batch`` with random robot states at its achieved goals (position and heading)."""
+    for prefix in ((), ("next",)):
+        where = batch[(*prefix, "achieved_goal")]
+        heading = (torch.rand(len(where), 1, generator=generator) * 2 - 1) * torch.pi
+        batch[(*prefix, "state")] = torch.cat((where, heading), -1)
+    return batch
+
+
+@pytest.mark.parametrize("mode", ["shaping", "reward"])
+def test_a_reward_reading_the_features_distances_equals_one_that_looks_them_up(mode):
+    planner, generator = _around_a_square(), torch.Generator().manual_seed(3)
+    ends = torch.rand(41, 2, generator=generator) * 4
+    reward = torch.rand(40, 1, generator=generator)
+    batch = _headed(_transitions(ends, torch.tensor([4.0, 2.0]), reward), generator)
+    looked_up = GeodesicReward(planner.distances, mode, gamma=0.9, scale=2.0)(batch.clone())
+    features = GeodesicFeatures(
+        planner.distances_and_directions, scale=8.0, distance_key="geodesic_distance"
+    )
+    read = GeodesicReward(
+        planner.distances, mode, gamma=0.9, scale=2.0, distance_key="geodesic_distance"
+    )
+    rewritten = read(features(batch.clone()))
+    for prefix, where in (((), ends[:-1]), (("next",), ends[1:])):
+        distance = planner.distances(where, batch["goal_state"])[:, None]
+        assert torch.equal(rewritten[(*prefix, "geodesic_distance")], distance)
+    # to the last bit: a run that shares the look-up has the numbers of one that does not
+    assert torch.equal(rewritten["next", "reward"], looked_up["next", "reward"])
+
+
+def test_the_features_of_the_states_alone_are_those_of_a_whole_transition():
+    planner, generator = _around_a_square(), torch.Generator().manual_seed(4)
+    ends = torch.rand(33, 2, generator=generator) * 4
+    batch = _headed(_transitions(ends, torch.tensor([0.0, 4.0])), generator)
+    features = GeodesicFeatures(planner.distances_and_directions, scale=8.0)
+    whole = features(batch.clone())
+    alone = features.states_only(batch.exclude("next"))
+    assert torch.equal(alone["geodesic_features"], whole["geodesic_features"])
+    assert alone.get("next", None) is None
+
+
 @pytest.mark.parametrize(
     ("mode", "gamma", "scale", "match"),
     [
