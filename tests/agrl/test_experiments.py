@@ -7,6 +7,7 @@ import json
 
 import pytest
 import yaml
+from omegaconf import OmegaConf
 
 from agrl.artifacts import read_csv
 from agrl.cli import CONF_DIR, CONFIG_ERROR, main
@@ -82,6 +83,17 @@ def test_the_direct_learning_runs_on_the_vqvae_goal_space(tmp_path, tiny):
     assert selected["final_actor_steps"] in (0, 10, 20)  # the final steps validated too
     select = (run_dir / "logs" / "scalars" / "select" / "success.csv").read_text().splitlines()
     assert len(select) == 1 + 2  # at the end of the budget, then after 10 and 20 actor steps
+
+
+@pytest.mark.parametrize("experiment", [e for e in EXPERIMENTS if e != "smoke"])
+def test_smoke_after_an_experiment_cuts_every_budget_of_it(compose_config, experiment):
+    cfg = compose_config(f"experiment=[{experiment},smoke]")
+    smoke = OmegaConf.load(CONF_DIR / "experiment" / "smoke.yaml")
+    budgets = ["explore.env_steps", "goal_space.train.epochs", "learn.env_steps"]
+    budgets += ["learn.final_actor_steps", "distill.iterations", "distill.steps_per_iteration"]
+    for key in budgets:
+        assert OmegaConf.select(cfg, key) == OmegaConf.select(smoke, key), key
+    assert cfg.learn.select_every  # which the final actor steps need
 
 
 def test_the_command_line_wins_over_an_experiment(compose_config):

@@ -21,3 +21,10 @@ learn:
   checkpoint_every: 640
   eval_targets: 8
   batch_size: 64
+  select_every: 640            # the selection and a few final actor steps run too, so that
+  final_actor_steps: 20        # experiment=[direct,smoke] stays a matter of seconds
+  final_validate_every: 10
+distill:
+  iterations: 1
+  num_envs: 8
+  steps_per_iteration: 5
