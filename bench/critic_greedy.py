@@ -39,11 +39,11 @@ import agrl.conf  # noqa: E402
 from agrl.evaluate import Evaluator  # noqa: E402
 from agrl.learn import (  # noqa: E402
     Checkpointer,
-    SampledRewards,
-    _archive,
+    load_archive,
     make_agent,
     make_buffer,
     make_geodesic,
+    make_sampled_rewards,
     make_train_env,
 )
 from agrl.modules.goals.io import load_goal_model  # noqa: E402
@@ -97,12 +97,12 @@ def load_checkpoint(run: Path):
     defaults.pop("defaults")
     cfg.learn = OmegaConf.merge(defaults, cfg.learn)
     goal_model = load_goal_model(run / "goal_model.pt", device=cfg.device)
-    archive = _archive(cfg, run)
+    archive = load_archive(cfg, run)
     env = make_train_env(cfg, goal_model, archive)
     agent = make_agent(cfg, env, goal_model)
     geodesic = make_geodesic(cfg, archive)
     loss_keys = [key for key in agent.update.loss.in_keys if key not in geodesic.written]
-    reward_keys = SampledRewards(cfg, env).keys + geodesic.keys
+    reward_keys = make_sampled_rewards(cfg, env).keys + geodesic.keys
     buffer, _ = make_buffer(cfg, env, loss_keys, reward_keys)
     state = Checkpointer(run).load(buffer)
     agent.update.load_state_dict(state["update"])

@@ -34,8 +34,8 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from agrl.evaluate import Evaluator
 from agrl.learn import (
     ActorSelection,
-    SampledRewards,
     make_geodesic,
+    make_sampled_rewards,
     make_train_env,
     make_visited_states,
 )
@@ -57,7 +57,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.lr is not None:
         for group in update.actor_optimizer.param_groups:
             group["lr"] = args.lr
-    sampled_rewards = SampledRewards(cfg, env)
+    sampled_rewards = make_sampled_rewards(cfg, env)
     geodesic = make_geodesic(cfg, archive)
     validation = ActorSelection(cfg, goal_model, None).evaluator
     held_out = Evaluator(cfg, goal_model, waypoints=False)
@@ -95,9 +95,7 @@ def main(argv: list[str] | None = None) -> None:
         if visited is not None and step % args.collect_every == 1 % args.collect_every:
             collect()
         sample = geodesic(sampled_rewards.fresh(buffer.sample()))
-        update.actor_loss(sample, None if visited is None else visited_batch()).backward()
-        update.actor_optimizer.step()
-        update.actor_optimizer.zero_grad(set_to_none=True)
+        update.actor_step(sample, None if visited is None else visited_batch())
         if step % args.every == 0:
             report(step, time.perf_counter() - tic)
 

@@ -26,6 +26,7 @@ Where both rewrite a batch, the features go first and write their distances
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 
 import torch
@@ -36,6 +37,7 @@ from agrl.modules.learn.n_step import STEPS_KEY, WINDOW_KEY, window_return
 
 GEODESIC_MODES = ("none", "shaping", "reward")
 GEODESIC_FEATURES = 3  # the distance, and the direction of the way in the robot's frame
+GEODESIC_DISTANCE_KEY = "geodesic_distance"  # the features' distances, which the reward reads
 
 
 class GeodesicReward:
@@ -288,3 +290,44 @@ class GeodesicFeatures:
         features, _ = self._features(batch.get(self.achieved_goal_key), heading, goal)
         batch.set(self.features_key, features)
         return batch
+
+
+@dataclasses.dataclass
+class GeodesicRewrites:
+    """The rewrites of sampled transitions by the distance through explored space, after
+    relabelling: the critic's features and the reward (either None when off). The features
+    go first: the reward reads the distances they write (when both share a
+    ``distance_key``) instead of looking each up again.
+
+    Example:
+        >>> GeodesicRewrites().keys  # none: the batch passes unchanged
+        []
+    """
+
+    features: GeodesicFeatures | None = None
+    reward: GeodesicReward | None = None
+
+    def __call__(self, batch: TensorDictBase) -> TensorDictBase:
+        """``batch`` with its critic inputs and rewards rewritten (in place)."""
+        for rewrite in (self.features, self.reward):
+            if rewrite is not None:
+                batch = rewrite(batch)
+        return batch
+
+    def critic_inputs(self, batch: TensorDictBase) -> TensorDictBase:
+        """``batch`` with the critic's features of ``s`` alone (in place): what scoring
+        actions at ``s`` reads (no reward, nothing of ``s'``)."""
+        return batch if self.features is None else self.features.states_only(batch)
+
+    @property
+    def keys(self) -> list[NestedKey]:
+        """The entries of a transition they read (a replay buffer must store them)."""
+        rewrites = [rewrite for rewrite in (self.features, self.reward) if rewrite is not None]
+        return [key for rewrite in rewrites for key in rewrite.keys]
+
+    @property
+    def written(self) -> list[NestedKey]:
+        """The critic inputs they write (a replay buffer need not store them)."""
+        if self.features is None:
+            return []
+        return [self.features.features_key, ("next", self.features.features_key)]

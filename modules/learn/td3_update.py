@@ -238,16 +238,13 @@ class TD3Update:
         metrics = {"loss_qvalue": loss_qvalue, "q_value": q_value}
         self.num_updates += 1
         if self.num_updates % self.policy_delay == 0:
-            loss_actor = self.actor_loss(batch, None if visited is None else visited())
-            loss_actor.backward()
-            self.actor_optimizer.step()
-            self.actor_optimizer.zero_grad(set_to_none=True)
+            loss_actor = self.actor_step(batch, None if visited is None else visited())
             if self._actor_lr_schedule is not None:
                 self._actor_lr_schedule.step()
             self.target_update.step()
             if self._average is not None:
                 self._average.update_parameters(self.actor)
-            metrics["loss_actor"] = loss_actor.detach()
+            metrics["loss_actor"] = loss_actor
         return TensorDict(metrics)
 
     @property
@@ -267,6 +264,21 @@ class TD3Update:
         self.critic_optimizer.step()
         self.critic_optimizer.zero_grad(set_to_none=True)
         return loss_qvalue.detach(), info["pred_value"].mean()
+
+    def actor_step(
+        self, batch: TensorDictBase, visited: TensorDictBase | None = None
+    ) -> torch.Tensor:
+        """One Adam step of the actor on :meth:`actor_loss` alone: no critic step, no target
+        update, no rate schedule or weight average (on critics that no longer change).
+
+        Returns:
+            The detached actor loss.
+        """
+        loss = self.actor_loss(batch, visited)
+        loss.backward()
+        self.actor_optimizer.step()
+        self.actor_optimizer.zero_grad(set_to_none=True)
+        return loss.detach()
 
     def actor_loss(
         self, batch: TensorDictBase, visited: TensorDictBase | None = None

@@ -13,10 +13,10 @@ from pathlib import Path
 import pytest
 import torch
 
-from agrl import learn
 from agrl.artifacts import read_csv
 from agrl.cli import main
 from agrl.evaluate import Evaluator
+from agrl.learn import checkpoint, outputs
 from agrl.modules import TD3Update
 
 TIMING = ("seconds", "charts/SPS")
@@ -29,15 +29,16 @@ FAST = ["env.waypoints.enabled=false", "learn.buffer_size=1280"]
 KILL_POINTS = [
     (TD3Update, "__call__"),
     (Evaluator, "__call__"),
-    (learn, "write_csv"),
-    (learn, "write_json"),
-    (learn, "write_torch"),
-    (learn.torch, "save"),
-    (learn.os, "replace"),
+    (outputs, "write_csv"),
+    (outputs, "write_json"),
+    (outputs, "write_torch"),
+    (checkpoint, "write_json"),
+    (checkpoint.torch, "save"),
+    (checkpoint.os, "replace"),
     (Path, "symlink_to"),
-    (learn.shutil, "rmtree"),
+    (checkpoint.shutil, "rmtree"),
 ]
-LEARNING_CODE = ("agrl.learn", "agrl.artifacts")
+LEARNING_CODE = ("agrl.learn.loop", "agrl.learn.checkpoint", "agrl.learn.outputs", "agrl.artifacts")
 IN_CHECKPOINT = {"save", "replace", "symlink_to", "rmtree", "write_json"}
 
 
@@ -91,8 +92,8 @@ def test_learning_killed_anywhere_resumes_to_the_same_numbers(
 ):
     # The figures are redrawn at each evaluation and take most of a tiny run's time; the
     # numbers compared do not depend on them.
-    monkeypatch.setattr(learn, "save_trajectories_png", lambda *args, **kwargs: None)
-    monkeypatch.setattr(learn, "_learning_curve", lambda *args, **kwargs: None)
+    monkeypatch.setattr(outputs, "save_trajectories_png", lambda *args, **kwargs: None)
+    monkeypatch.setattr(outputs, "plot_learning_curve", lambda *args, **kwargs: None)
     whole = tmp_path / "whole"
     shutil.copytree(discovered_dots, whole)
     calls: list[str] = []
@@ -124,15 +125,15 @@ def test_learning_killed_anywhere_resumes_to_the_same_numbers(
 
 KILL_IN_CHECKPOINT = """
 import os, signal, sys
-from agrl import learn
 from agrl.cli import main
+from agrl.learn import checkpoint
 
-original = learn.write_json
+original = checkpoint.write_json
 def write_json(path, data):
     if path.name == "manifest.json" and "step-000000000640" not in str(path):
         os.kill(os.getpid(), signal.SIGKILL)  # no finally, no clean-up: a real kill
     return original(path, data)
-learn.write_json = write_json
+checkpoint.write_json = write_json
 sys.exit(main(sys.argv[1:]))
 """
 

@@ -275,9 +275,11 @@ def test_noiseless_robots_run_as_evaluation_does(
 
     agents, checked = [], []
     make_agent = learn.make_agent
-    monkeypatch.setattr(learn, "make_agent", lambda *a: agents.append(make_agent(*a)) or agents[0])
+    monkeypatch.setattr(
+        learn.loop, "make_agent", lambda *a: agents.append(make_agent(*a)) or agents[0]
+    )
 
-    class Recording(learn.Collector):
+    class Recording(learn.factories.Collector):
         def __iter__(self):
             for batch in super().__iter__():
                 actor = agents[0].actor
@@ -286,7 +288,7 @@ def test_noiseless_robots_run_as_evaluation_does(
                 checked.append((batch["state"][:, 0], bare, batch["action"]))
                 yield batch
 
-    monkeypatch.setattr(learn, "Collector", Recording)
+    monkeypatch.setattr(learn.factories, "Collector", Recording)
     cfg = compose_config(
         *open_room,
         "learn.start=archive",
@@ -294,7 +296,7 @@ def test_noiseless_robots_run_as_evaluation_does(
         "learn.warmup_frames=0",
         "learn.env_steps=1920",
     )
-    k = learn.noiseless_robots(cfg)
+    k = learn.factories.noiseless_robots(cfg)
     assert k == cfg.learn.num_envs // 4
     learn.run_learn(cfg, _copy(room_run, tmp_path))
     start = torch.tensor(cfg.env.start, dtype=torch.float32)
@@ -314,16 +316,18 @@ def test_the_greedy_term_on_the_noiseless_robots_latest_states(
     pools, batches = [], []
     make_visited_states = learn.make_visited_states
     monkeypatch.setattr(
-        learn, "make_visited_states", lambda cfg: pools.append(make_visited_states(cfg)) or pools[0]
+        learn.loop,
+        "make_visited_states",
+        lambda cfg: pools.append(make_visited_states(cfg)) or pools[0],
     )
 
-    class Recording(learn.Collector):
+    class Recording(learn.factories.Collector):
         def __iter__(self):
             for batch in super().__iter__():
                 batches.append(batch.clone())
                 yield batch
 
-    monkeypatch.setattr(learn, "Collector", Recording)
+    monkeypatch.setattr(learn.factories, "Collector", Recording)
     settings = [
         *open_room,
         "learn.start=archive",
@@ -340,7 +344,7 @@ def test_the_greedy_term_on_the_noiseless_robots_latest_states(
     learn.run_learn(cfg, run_dir)
     # the pool holds the latest transitions of the robots without noise, and none other
     (pool,) = pools
-    k = learn.noiseless_robots(cfg)
+    k = learn.factories.noiseless_robots(cfg)
     last, before = (b[:k].reshape(-1)["state"] for b in batches[-1:-3:-1])
     assert len(pool) == 400 and len(last) == k * cfg.env.max_steps == 240
     kept = pool.storage[:400]["state"]
@@ -403,7 +407,7 @@ def test_the_exp_reward_anneals_and_sampled_rewards_follow(
     overrides = ["reward=exp", "learn.sigma2_decay=0.5", "learn.sigma2_decay_episodes=32"]
     cfg = compose_config(*open_room, *overrides, "learn.env_steps=3840", "learn.eval_every=960")
     env = make_stage_goal_env(cfg, load_goal_model(room_run / "goal_model.pt"), 4, "learn")
-    temperature = learn.SampledRewards(cfg, env)
+    temperature = learn.make_sampled_rewards(cfg, env)
     assert [temperature.sigma2(f) for f in (0, 959, 960, 1920, 2880)] == [100, 100, 50, 25, 12.5]
     td = env.rollout(3)
     temperature.update(1920)
