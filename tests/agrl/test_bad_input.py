@@ -68,7 +68,7 @@ def test_bad_command_lines(tmp_path, capsys):
         ("env.cell.kind=hexagon", "env.cell.kind='hexagon': expected one of distance, grid"),
         ("reward_sigma2=0", "reward_sigma2=0.0: expected a number > 0"),
         ("reward=huber", "reward='huber': expected one of distance, exp, log, mse"),
-        ("env=mars", "env='mars': expected one of arm_capsule, diffdrive_alley, "),
+        ("env=mars", "env='mars': expected one of arm_capsule, diffdrive, diffdrive_alley, "),
         ("experiment=mine", "experiment='mine': expected one of alley, arm, arm_her, "),
         ("+learn.lr=0.1", "learn.lr: unknown key"),
     ],
