@@ -29,7 +29,7 @@ from omegaconf import DictConfig
 from omegaconf.errors import OmegaConfBaseException
 
 from agrl.artifacts import write_config
-from agrl.conf.schema import config_errors, error_line
+from agrl.conf.schema import config_errors, error_line, lever_overrides, with_lever_defaults
 from agrl.factories import device_error
 from agrl.launchers import launcher_choice, missing_launcher
 from agrl.pipeline import STAGES as PIPELINE_STAGES
@@ -91,7 +91,7 @@ def _group_choice_error(overrides: list[str]) -> str | None:
 
 
 def _run(stage: str, cfg: DictConfig) -> None:
-    _check_config(cfg)
+    _check_config(with_lever_defaults(cfg))
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     if cfg.threads:
@@ -134,6 +134,7 @@ def main(argv: list[str] | None = None) -> int:
         name, overrides = overrides[0], overrides[1:]
         stage = "run"
         overrides = ["--config-dir", str(RECIPES_DIR), "--config-name", name, *overrides]
+    overrides = lever_overrides(overrides)
     bad_choice = _group_choice_error(overrides)
     if bad_choice is not None:
         print(f"agrl {stage}: error: {bad_choice}", file=sys.stderr)

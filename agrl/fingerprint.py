@@ -4,7 +4,7 @@ A stage's code is the module of its ``run`` function and every module of the sam
 package that it imports, transitively (read from the sources, so imports inside functions
 count). A package whose ``__init__`` re-exports its submodules (``agrl.modules``,
 ``agrl.envs``) imports all of them; its data files (maps, MJCF models) count too. Editing
-``agrl/learn.py`` thus changes the fingerprints of learning and distillation, not of
+a file of ``agrl/learn/`` thus changes the fingerprints of learning and distillation, not of
 exploration; editing a module of ``agrl.modules`` changes every stage's.
 
 Example:

@@ -5,15 +5,15 @@ Between two validations of a training run, the actor's success can move by 20-30
 Either the actor follows a critic that keeps changing, or the actor's own steps move it that
 far. This probe loads a run's last checkpoint (networks, optimiser moments and replay buffer),
 freezes the critics and takes ``--steps`` more actor steps, each the run's own actor loss
-(TD3's, with the greedy term of ``learn.greedy_actor_weight``) on a replay batch prepared as
+(TD3's, with the greedy term of ``learn.greedy``) on a replay batch prepared as
 in training (relabelled, rewards made current and rewritten), at the actor's rate or
 ``--lr``. Every ``--every`` steps it prints the actor's success on the run's validation
-targets (``learn.select_seed``) and on its held-out targets (``learn.eval_seed``).
+targets (``learn.selection.seed``) and on its held-out targets (``learn.eval_seed``).
 
 With ``--visited-weight W``, the actor loss also has the greedy term, W times, on states the
 bare actor visits from the start pose: every ``--collect-every`` actor steps all training
 robots run one episode from there without noise toward training goals, and the latest
-``--pool`` of their transitions are kept (what ``learn.greedy_actor_noiseless_weight`` does
+``--pool`` of their transitions are kept (what ``learn.greedy.noiseless`` does
 with the noiseless robots of a run).
 
 Usage: ``python bench/frozen_critic.py RUN_DIR [--steps 4000] [--every 1000] [--lr LR]
@@ -64,8 +64,12 @@ def main(argv: list[str] | None = None) -> None:
     update.visited_greedy_weight = args.visited_weight
     visited = None
     if args.visited_weight:
-        cfg.learn.noiseless_fraction = 1.0  # every robot from the start pose
-        cfg.learn.greedy_actor_noiseless_states = args.pool
+        cfg.learn.noiseless = {"fraction": 1.0}  # every robot from the start pose
+        greedy = cfg.learn.greedy or {"weight": 0.0, "candidates": 32, "states": 256}
+        cfg.learn.greedy = {
+            **greedy,
+            "noiseless": {"weight": args.visited_weight, "states": args.pool},
+        }
         pinned_env = make_train_env(cfg, goal_model, archive)
         visited = make_visited_states(cfg)
 

@@ -31,19 +31,17 @@ from pathlib import Path
 BASELINE = "original"
 LEVERS: dict[str, list[str]] = {  # name -> overrides on top of experiment=original
     BASELINE: [],
-    "geodesic shaping": ["learn.geodesic=shaping"],
-    "geodesic reward": ["learn.geodesic=reward"],
+    "geodesic shaping": ["learn.geodesic={mode:shaping}"],
+    "geodesic reward": ["learn.geodesic={mode:reward}"],
     "geodesic critic, shaping, HuRL 0.5": [
         "learn.critic_geodesic=true",
-        "learn.geodesic=shaping",
-        "learn.heuristic_lambda=0.5",
+        "learn.geodesic={mode:shaping,heuristic_lambda:0.5}",
     ],
     "geodesic critic, shaping, HuRL 0.5, lasers, greedy actor": [
         "learn.critic_geodesic=true",
-        "learn.geodesic=shaping",
-        "learn.heuristic_lambda=0.5",
+        "learn.geodesic={mode:shaping,heuristic_lambda:0.5}",
         "env.lasers=16",
-        "learn.greedy_actor_weight=1.0",
+        "learn.greedy={weight:1.0}",
     ],
     "n-step 5": ["learn.n_step=5"],
     "MRN critic": ["learn.critic=mrn"],
@@ -54,7 +52,10 @@ LEVERS: dict[str, list[str]] = {  # name -> overrides on top of experiment=origi
     ],
     "actor 256-256": ["learn.actor_hidden=[256,256]"],
     # every learning setting of experiment=direct (the final actor steps come after the loop)
-    "experiment direct_learn": ["experiment=direct_learn", "learn.final_actor_steps=0"],
+    "experiment direct_learn": [
+        "experiment=direct_learn",
+        "learn.selection.final_actor_steps=null",
+    ],
 }
 
 

@@ -17,7 +17,7 @@ threads: 1
 env:
   action: wheels  # as the reports in reports/ were measured: raw wheel commands
 learn:
-  her: true
+  her: {}
   env_steps: 400000
   eval_every: 100000
   checkpoint_every: 200000

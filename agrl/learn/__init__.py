@@ -1,6 +1,7 @@
 """Stage 3, learn: one goal-conditioned TD3 policy on goals from the goal model's prior.
 
-The recipe, top to bottom (every hyper-parameter is in ``agrl/conf/learn/td3.yaml``);
+The recipe, top to bottom (every hyper-parameter is in ``agrl/conf/learn/td3.yaml``, described in
+``docs/configuration.md``);
 :func:`run_learn` (``loop.py``) is this sequence of the factories of ``factories.py``:
 
 1. :func:`make_train_env`: the env of ``cfg.env`` with :class:`~agrl.modules.GoalTransform`
@@ -11,37 +12,38 @@ The recipe, top to bottom (every hyper-parameter is in ``agrl/conf/learn/td3.yam
 3. :func:`make_buffer` and :func:`make_collector`: TorchRL's ``Collector`` gathers one
    episode per robot per batch (uniform random actions for the first ``warmup_frames``) into
    a ``TensorDictReplayBuffer`` (TorchRL's HER buffer with ``learn.her``), the first
-   robots acting without noise from the start pose with ``learn.noiseless_fraction``
+   robots acting without noise from the start pose with ``learn.noiseless``
    (:class:`~agrl.modules.NoiselessRobots`);
 4. after each batch, ``updates_per_step`` x frames TD3 updates on sampled transitions
    (n-step ones with ``learn.n_step``), their rewards kept current by
    :class:`~agrl.modules.SampledRewards` and, with ``learn.geodesic``, rewritten from the
    distance through explored space (with ``learn.critic_geodesic`` that distance and its
    direction are also inputs of the critic: :func:`make_geodesic`); with
-   ``learn.greedy_actor_noiseless_weight`` the actor's greedy term also acts on the latest
+   ``learn.greedy.noiseless`` the actor's greedy term also acts on the latest
    transitions of the robots without noise (:func:`make_visited_states`);
 5. :class:`LearnEvaluation` (``outputs.py``): every ``eval_every`` env steps the
    deterministic policy is evaluated on held-out targets (:class:`~agrl.evaluate.Evaluator`;
    with ``env.waypoints`` also following waypoints planned through the exploration
-   archive); with ``select_every``, :class:`ActorSelection` (``selection.py``) keeps the
+   archive); with ``learn.selection``, :class:`ActorSelection` (``selection.py``) keeps the
    actor that did best on validation targets of their own, and that actor is the one
    evaluated, reported and saved at the end;
 6. every ``checkpoint_every`` env steps the whole training state is checkpointed atomically
    (:class:`Checkpointer`, ``checkpoint.py``), so ``resume=true`` continues a killed run to
    the same numbers;
-7. with ``learn.final_actor_steps``, :func:`final_actor_steps` takes more actor steps on the
-   final critics, validated for that selection too.
+7. with ``learn.selection.final_actor_steps``, :func:`final_actor_steps` takes more actor
+   steps on the final critics, validated for that selection too.
 
 Writes ``metrics.csv``, ``eval.json``, ``learning_curve.png``, ``trajectories.png``
 (and ``trajectories_waypoints.png``), ``checkpoints/`` and the final actor's parameters
 (``actor.pt``, a ``state_dict`` of the actor of :func:`~agrl.modules.make_td3_actor_critic`;
-the selected one with ``select_every``).
+the selected one with ``learn.selection``).
 """
 
 from agrl.learn.checkpoint import CHECKPOINT_DIR, MANIFEST, Checkpointer, Progress
 from agrl.learn.factories import (
     START_CHOICES,
     Agent,
+    actor_steps,
     load_archive,
     make_actor_critic,
     make_agent,
@@ -81,6 +83,7 @@ __all__ = [
     "Checkpointer",
     "LearnEvaluation",
     "Progress",
+    "actor_steps",
     "final_actor_steps",
     "load_archive",
     "make_actor_critic",

@@ -1,6 +1,6 @@
 """The learning stage's parts, built from the config: the training env and its start states,
 the agent (actor, twin critics, exploration noise, TD3 update), the replay buffer, the
-collector (planner-guided with ``learn.guide_fraction``), the rewrites of sampled transitions
+collector (planner-guided with ``learn.guide``), the rewrites of sampled transitions
 (rewards kept current, the distance through explored space) and the noiseless robots' states."""
 
 from __future__ import annotations
@@ -65,8 +65,8 @@ def load_archive(cfg: DictConfig, run_dir: Path) -> CellArchive | None:
     needed = (
         learn.start == "archive"
         or learn.goals != "prior"
-        or learn.guide_fraction > 0
-        or learn.geodesic != "none"
+        or learn.guide is not None
+        or learn.geodesic is not None
         or learn.critic_geodesic
     )
     if not needed and waypoint_options(cfg) is None:
@@ -74,32 +74,20 @@ def load_archive(cfg: DictConfig, run_dir: Path) -> CellArchive | None:
     return CellArchive.load(run_dir / ARCHIVE_DIR)
 
 
-def archive_graph_settings(cfg: DictConfig, setting: str) -> DictConfig:
-    """The env's waypoint settings (``env.waypoints``: the archive graph's links and costs),
-    which ``learn.<setting>`` plans or measures with, whether or not evaluation uses them."""
-    options = cfg.env.get("waypoints")
-    if options is None:
-        raise ValueError(
-            f"learn.{setting}={cfg.learn[setting]} uses the archive graph of the env's waypoint "
-            f"settings, but env={cfg.env.name} has no env.waypoints"
-        )
-    return options
-
-
 def make_guide(
     cfg: DictConfig, env: Any, policy: Any, archive: CellArchive | None
 ) -> GuidedCollectionPolicy | None:
-    """The planner-guided collection policy of ``learn.guide_fraction`` (None when 0)."""
-    if cfg.learn.guide_fraction == 0:
+    """The planner-guided collection policy of ``learn.guide`` (None when off)."""
+    if cfg.learn.guide is None:
         return None
-    options = archive_graph_settings(cfg, "guide_fraction")
+    options = cfg.env.waypoints
     env.append_transform(InitTracker())  # marks the episode starts the guide plans at
     return GuidedCollectionPolicy(
         policy,
         GoalRelabeler(env),
         make_planner(options, archive.goals),
         options.reach_radius,
-        cfg.learn.guide_fraction,
+        cfg.learn.guide.fraction,
         seed=stream_seed(cfg.seed, "learn", "guide"),
     )
 
@@ -173,8 +161,9 @@ def make_train_env(cfg: DictConfig, goal_model: GoalModel, archive: CellArchive 
 
 
 def noiseless_robots(cfg: DictConfig) -> int:
-    """How many training robots run as evaluation does (``learn.noiseless_fraction``)."""
-    return round(cfg.learn.noiseless_fraction * cfg.learn.num_envs)
+    """How many training robots run as evaluation does (``learn.noiseless``)."""
+    noiseless = cfg.learn.noiseless
+    return 0 if noiseless is None else round(noiseless.fraction * cfg.learn.num_envs)
 
 
 def make_actor_critic(cfg: DictConfig, env: Any) -> tuple[TensorDictModule, TensorDictModule]:
@@ -201,11 +190,6 @@ def make_agent(cfg: DictConfig, env: Any, goal_model: GoalModel) -> Agent:
     TorchRL's TD3 loss with its optimisers (the actor's rate annealed to
     ``learn.actor_lr_end`` over the run's actor steps when set)."""
     learn = cfg.learn
-    if learn.actor_lr_end is not None and learn.actor_lr_end > learn.actor_lr:
-        raise ValueError(
-            f"learn.actor_lr_end={learn.actor_lr_end} anneals the actor's rate down: it must "
-            f"be at most learn.actor_lr={learn.actor_lr}"
-        )
     actor, critic = make_actor_critic(cfg, env)
     policy = make_exploration_policy(
         actor,
@@ -226,28 +210,34 @@ def make_agent(cfg: DictConfig, env: Any, goal_model: GoalModel) -> Agent:
         actor_lr=learn.actor_lr,
         critic_lr=learn.critic_lr,
         loss_function=learn.loss_function,
-        greedy_weight=learn.greedy_actor_weight,
-        greedy_candidates=learn.greedy_actor_candidates,
-        greedy_states=learn.greedy_actor_states,
-        visited_greedy_weight=learn.greedy_actor_noiseless_weight,
-        actor_average=learn.actor_average,
+        **greedy_settings(learn.greedy),
+        actor_average=learn.actor_average or 0.0,
         actor_lr_end=learn.actor_lr_end,
         actor_lr_steps=max(1, actor_steps(cfg, env)),
     )
     return Agent(actor, critic, policy, update)
 
 
+def greedy_settings(greedy: DictConfig | None) -> dict[str, Any]:
+    """:class:`TD3Update`'s arguments of the greedy actor term ``learn.greedy`` (none when
+    off: TD3's own actor loss)."""
+    if greedy is None:
+        return {}
+    return dict(
+        greedy_weight=greedy.weight,
+        greedy_candidates=greedy.candidates,
+        greedy_states=greedy.states,
+        visited_greedy_weight=0.0 if greedy.noiseless is None else greedy.noiseless.weight,
+    )
+
+
 def td_discount(learn: DictConfig) -> float:
     """The discount of the TD target: ``learn.gamma``, shortened to ``heuristic_lambda *
-    gamma`` under HuRL's horizon (Cheng, Kolobov and Swaminathan, NeurIPS 2021), where the
-    geodesic shaping keeps ``gamma`` and so stands in for the value beyond the horizon."""
-    if learn.heuristic_lambda < 1 and (learn.geodesic != "shaping" or learn.n_step != 1):
-        raise ValueError(
-            f"learn.heuristic_lambda={learn.heuristic_lambda} shortens the horizon behind the "
-            "geodesic potential: it needs learn.geodesic=shaping and learn.n_step=1, got "
-            f"learn.geodesic={learn.geodesic} and learn.n_step={learn.n_step}"
-        )
-    return learn.gamma * learn.heuristic_lambda
+    gamma`` under HuRL's horizon (``learn.geodesic.heuristic_lambda``; Cheng, Kolobov and
+    Swaminathan, NeurIPS 2021), where the geodesic shaping keeps ``gamma`` and so stands in
+    for the value beyond the horizon."""
+    horizon = None if learn.geodesic is None else learn.geodesic.heuristic_lambda
+    return learn.gamma * (1.0 if horizon is None else horizon)
 
 
 def actor_steps(cfg: DictConfig, env: Any) -> int:
@@ -271,22 +261,15 @@ def make_buffer(
     each sample."""
     learn = cfg.learn
     storage = LazyTensorStorage(learn.buffer_size, device=cfg.device)
-    if not learn.her:
+    if learn.her is None:
         buffer = TensorDictReplayBuffer(storage=storage, batch_size=learn.batch_size)
         return buffer, list(dict.fromkeys([*loss_keys, *extra_keys]))
-    if learn.buffer_size < learn.env_steps:
-        # TorchRL 0.15's HERReplayBuffer fails ("Boolean value of Tensor ... is ambiguous")
-        # on its first sample after the storage wraps around: refuse before hours of training.
-        raise ValueError(
-            f"learn.her=true needs learn.buffer_size >= learn.env_steps "
-            f"({learn.buffer_size} < {learn.env_steps}): HERReplayBuffer cannot wrap around"
-        )
     relabeler = GoalRelabeler(env)
     # Each robot's episode is one contiguous block: batches are extended robot-major.
     buffer = HERReplayBuffer(
         relabeler,
-        her_ratio=learn.her_ratio,
-        strategy=learn.her_strategy,
+        her_ratio=learn.her.ratio,
+        strategy=learn.her.strategy,
         goal_key="goal_state",
         achieved_goal_key=("next", "achieved_goal"),
         storage=storage,
@@ -299,52 +282,53 @@ def make_sampled_rewards(
     cfg: DictConfig, env: Any, n_step: NStepTransitions | None = None
 ) -> SampledRewards:
     """The rewards of sampled transitions kept current: the exp reward's ``reward_sigma2``
-    annealed by ``learn.sigma2_decay`` every ``learn.sigma2_decay_episodes``, and n-step
-    sums recomputed after hindsight relabelling (``learn.her``)."""
+    annealed with ``learn.sigma2_decay``, and n-step sums recomputed after hindsight
+    relabelling (``learn.her``)."""
+    decay = cfg.learn.sigma2_decay
     return SampledRewards(
         GoalRelabeler(env).goal,
         env.base_env.max_steps,
         cfg.reward_sigma2,
-        decay=cfg.learn.sigma2_decay,
-        decay_episodes=cfg.learn.sigma2_decay_episodes,
+        decay=1.0 if decay is None else decay.factor,
+        decay_episodes=1 if decay is None else decay.episodes,
         n_step=n_step,
-        relabelled=cfg.learn.her,
+        relabelled=cfg.learn.her is not None,
     )
 
 
 def make_geodesic(cfg: DictConfig, archive: CellArchive | None) -> GeodesicRewrites:
-    """The rewrites of ``learn.geodesic`` (the reward; none when ``none``) and of
+    """The rewrites of ``learn.geodesic`` (the reward; none when off) and of
     ``learn.critic_geodesic`` (the critic's features; none when off), both from the distance
     through the archive's graph of the env's waypoint settings (``env.waypoints``: its link
     radius and clearance costs; ``enabled`` only concerns evaluation)."""
-    learn = cfg.learn
-    if learn.geodesic == "none" and not learn.critic_geodesic:
+    learn, geodesic = cfg.learn, cfg.learn.geodesic
+    if geodesic is None and not learn.critic_geodesic:
         return GeodesicRewrites()
-    setting = "geodesic" if learn.geodesic != "none" else "critic_geodesic"
-    planner = make_planner(archive_graph_settings(cfg, setting), archive.goals)
-    shared = GEODESIC_DISTANCE_KEY if learn.geodesic != "none" and learn.critic_geodesic else None
+    planner = make_planner(cfg.env.waypoints, archive.goals)
+    shared = GEODESIC_DISTANCE_KEY if geodesic is not None and learn.critic_geodesic else None
     features = None
     if learn.critic_geodesic:
         features = GeodesicFeatures(
             planner.distances_and_directions, scale=planner.diameter, distance_key=shared
         )
     reward = None
-    if learn.geodesic != "none":
+    if geodesic is not None:
         reward = GeodesicReward(
             planner.distances,
-            learn.geodesic,
+            geodesic.mode,
             gamma=learn.gamma,
-            scale=learn.geodesic_scale,
+            scale=geodesic.scale,
             distance_key=shared,
         )
     return GeodesicRewrites(features, reward)
 
 
 def make_visited_states(cfg: DictConfig) -> TensorDictReplayBuffer:
-    """The last ``learn.greedy_actor_noiseless_states`` transitions of the robots without
-    noise (first in, first out), ``learn.greedy_actor_states`` of them per sample."""
-    storage = LazyTensorStorage(cfg.learn.greedy_actor_noiseless_states, device=cfg.device)
-    return TensorDictReplayBuffer(storage=storage, batch_size=cfg.learn.greedy_actor_states)
+    """The last ``learn.greedy.noiseless.states`` transitions of the robots without noise
+    (first in, first out), ``learn.greedy.states`` of them per sample."""
+    greedy = cfg.learn.greedy
+    storage = LazyTensorStorage(greedy.noiseless.states, device=cfg.device)
+    return TensorDictReplayBuffer(storage=storage, batch_size=greedy.states)
 
 
 def make_collector(
@@ -353,7 +337,7 @@ def make_collector(
     """TorchRL's collector of one episode per robot per batch, every batch starting with a
     reset of all robots (the batch boundaries are then exact checkpoint points), with uniform
     random actions for the first ``learn.warmup_frames``; its policy the planner-guided one
-    when ``learn.guide_fraction`` > 0 (returned too, for its checkpointed state)."""
+    with ``learn.guide`` (returned too, for its checkpointed state)."""
     guide = make_guide(cfg, env, policy, archive)
     collector = Collector(
         env,

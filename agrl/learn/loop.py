@@ -48,23 +48,6 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
     """Trains and evaluates the policy of ``cfg`` on ``run_dir/goal_model.pt`` (streams the
     ``train/...``, ``eval/...`` and ``charts/SPS`` metrics to ``logger``)."""
     learn = cfg.learn
-    if learn.final_actor_steps and not learn.select_every:
-        raise ValueError(
-            f"learn.final_actor_steps={learn.final_actor_steps} validates the actors it trains: "
-            "it needs learn.select_every > 0"
-        )
-    if learn.greedy_actor_noiseless_weight:
-        per_batch = noiseless_robots(cfg) * cfg.env.max_steps
-        if not per_batch:
-            raise ValueError(
-                f"learn.greedy_actor_noiseless_weight={learn.greedy_actor_noiseless_weight} acts "
-                "on the states of the robots without noise: it needs learn.noiseless_fraction > 0"
-            )
-        if learn.greedy_actor_noiseless_states < per_batch:
-            raise ValueError(
-                f"learn.greedy_actor_noiseless_states={learn.greedy_actor_noiseless_states} is "
-                f"less than the {per_batch} transitions the robots without noise make per batch"
-            )
     goal_model = load_goal_model(run_dir / GOAL_MODEL_FILE, device=cfg.device)
     seed_torch(cfg.seed, "learn")
     archive = load_archive(cfg, run_dir)
@@ -79,10 +62,11 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
     buffer, stored_keys = make_buffer(cfg, env, loss_keys, reward_keys)
     noiseless = noiseless_robots(cfg)
     behaviour = NoiselessRobots(agent.policy, agent.actor, noiseless) if noiseless else agent.policy
-    visited = make_visited_states(cfg) if learn.greedy_actor_noiseless_weight else None
+    greedy_noiseless = learn.greedy is not None and learn.greedy.noiseless is not None
+    visited = make_visited_states(cfg) if greedy_noiseless else None
     collector, guide = make_collector(cfg, env, behaviour, archive)
     evaluation = LearnEvaluation(cfg, goal_model, archive, run_dir, logger)
-    selection = ActorSelection(cfg, goal_model, logger) if learn.select_every else None
+    selection = ActorSelection(cfg, goal_model, logger) if learn.selection else None
     checkpointer = Checkpointer(run_dir)
     progress = Progress(next_eval=learn.eval_every, next_checkpoint=learn.checkpoint_every)
     if cfg.resume and checkpointer.exists():
@@ -148,6 +132,6 @@ def run_learn(cfg: DictConfig, run_dir: Path, logger: Logger | None = None) -> E
         tic = time.perf_counter()
     bar.close()
     collector.shutdown()
-    if learn.final_actor_steps:
+    if learn.selection is not None and learn.selection.final_actor_steps is not None:
         final_actor_steps(cfg, agent, replay_batch, selection, progress.frames, visited_sampler)
     return write_outputs(cfg, run_dir, logger, agent, evaluation, selection, progress)

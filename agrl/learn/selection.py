@@ -27,36 +27,28 @@ class ActorSelection:
     """Keeps the actor that reaches most validation targets (model selection; not in the
     paper).
 
-    Every ``learn.select_every`` env steps, and at the end, the actor is evaluated as the
+    Every ``learn.selection.every`` env steps, and at the end, the actor is evaluated as the
     held-out targets are (the target's code alone, from the fixed start), on
-    ``learn.eval_targets`` other valid targets drawn with ``learn.select_seed``; the actor with
+    ``learn.eval_targets`` other valid targets drawn with ``learn.selection.seed``; the actor with
     the highest success there, ties broken by the lower median final distance, is kept. The
     held-out targets never choose: they only measure the chosen actor.
 
     Args:
-        cfg: the run config (``learn.select_every``, ``learn.select_seed``, and what
-            :class:`~agrl.evaluate.Evaluator` reads).
+        cfg: the run config (``learn.selection``, and what :class:`~agrl.evaluate.Evaluator`
+            reads); the schema refuses a ``learn.selection.seed`` that is ``learn.eval_seed``.
         goal_model: the goal model the policy is conditioned through.
         logger: streams the ``select/...`` metrics.
-
-    Raises:
-        ValueError: ``learn.select_seed`` equals ``learn.eval_seed``.
     """
 
     def __init__(self, cfg: DictConfig, goal_model: GoalModel, logger: Logger | None) -> None:
-        learn = cfg.learn
-        if learn.select_seed == learn.eval_seed:
-            raise ValueError(
-                f"learn.select_seed={learn.select_seed} equals learn.eval_seed: the validation "
-                "targets would be the held-out ones; choose another seed"
-            )
+        selection = cfg.learn.selection
         validation = copy.deepcopy(cfg)
-        validation.learn.eval_seed = learn.select_seed
+        validation.learn.eval_seed = selection.seed
         # Building an env draws from torch's global stream: forked, so that the training
         # draws the same numbers with validation as without.
         with torch.random.fork_rng(devices=[]):
             self.evaluator = Evaluator(validation, goal_model, waypoints=False)
-        self.every = int(learn.select_every)
+        self.every = int(selection.every)
         self.logger = logger
         self.state: dict[str, Any] = {
             "next": self.every,
@@ -67,7 +59,7 @@ class ActorSelection:
         }
 
     def __call__(self, actor: TensorDictModule, frames: int, last: bool) -> EvalResult | None:
-        """Validates ``actor`` when ``select_every`` steps have passed or at the ``last``
+        """Validates ``actor`` when ``every`` steps have passed or at the ``last``
         batch; keeps its parameters if it is the best so far."""
         if frames < self.state["next"] and not last:
             return None
@@ -113,8 +105,8 @@ def final_actor_steps(
     frames: int,
     visited: Callable[[], TensorDictBase] | None = None,
 ) -> None:
-    """``learn.final_actor_steps`` more actor steps on the final critics, which no longer
-    change, the actor validated every ``learn.final_validate_every`` of them (``selection``
+    """``learn.selection.final_actor_steps.steps`` more actor steps on the final critics, which
+    no longer change, the actor validated every ``validate_every`` of them (``selection``
     keeps it when it does best; not in the paper).
 
     An actor's success can move far within a few hundred actor steps even on a critic that
@@ -122,14 +114,14 @@ def final_actor_steps(
     targets and on held-out ones move together: validating more of the actors this walk goes
     through lets the selection find a better one. ``sample`` returns a replay batch prepared
     as the training's are; ``visited``, the noise-free robots' states for the greedy term
-    of ``learn.greedy_actor_noiseless_weight`` (those of the last batches).
+    of ``learn.greedy.noiseless`` (those of the last batches).
     """
-    learn = cfg.learn
+    final = cfg.learn.selection.final_actor_steps
     update = agent.update
-    bar = progress_bar(total=learn.final_actor_steps, desc="final actor steps", unit="step")
-    for step in range(1, learn.final_actor_steps + 1):
+    bar = progress_bar(total=final.steps, desc="final actor steps", unit="step")
+    for step in range(1, final.steps + 1):
         update.actor_step(sample(), None if visited is None else visited())
-        if step % learn.final_validate_every == 0 or step == learn.final_actor_steps:
+        if step % final.validate_every == 0 or step == final.steps:
             result = selection.validate(agent.evaluated_actor, frames, final_actor_steps=step)
             bar.set_postfix(validation_success=f"{result.success:.2f}")
         bar.update(1)

@@ -310,7 +310,7 @@ class GuidedCollectionPolicy(TensorDictModuleBase):
         seed: int,
     ) -> None:
         if not 0.0 <= fraction <= 1.0:
-            raise ValueError(f"learn.guide_fraction must be in [0, 1], got {fraction!r}")
+            raise ValueError(f"fraction must be in [0, 1], got {fraction!r}")
         super().__init__()
         self.follower = WaypointFollower(reach_radius, planner)
         self.policy = policy

@@ -3,5 +3,6 @@
 # paper); its env steps take as long as the baseline's (bench/levers.py: 0.87x).
 label: geodesic-reward
 learn:
-  geodesic: reward
+  geodesic:
+    mode: reward
   env_steps: 1049600

@@ -3,5 +3,6 @@
 # paper); its env steps take as long as the baseline's (bench/levers.py: 0.75x).
 label: geodesic-shaping
 learn:
-  geodesic: shaping
+  geodesic:
+    mode: shaping
   env_steps: 896000

@@ -6,6 +6,8 @@ from hydra import compose, initialize_config_module
 from omegaconf import DictConfig
 from PIL import Image
 
+from agrl.conf.schema import lever_overrides, with_lever_defaults
+
 # A small open room around the start pose: goals are reachable in a few steps (with the mse
 # reward's learning settings, experiment=dots_distill).
 OPEN_ROOM = [
@@ -55,7 +57,7 @@ def tiny() -> list[str]:
 
 def _compose(*overrides: str) -> DictConfig:
     with initialize_config_module("agrl.conf", version_base=None):
-        return compose("config", overrides=list(overrides))
+        return with_lever_defaults(compose("config", overrides=lever_overrides(list(overrides))))
 
 
 @pytest.fixture(scope="session")

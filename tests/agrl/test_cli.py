@@ -92,7 +92,7 @@ def test_the_arm_experiments_set_its_learning_settings_unless_overridden(compose
     for experiment, goal_space in (("arm", "vae"), ("arm_vqvae", "vqvae"), ("arm_joint", "joint")):
         cfg = compose_config(f"experiment={experiment}")
         assert (cfg.env.name, cfg.goal_space.kind) == ("arm", goal_space)
-        assert (cfg.reward, cfg.reward_sigma2, cfg.learn.her) == ("exp", 0.2, True)
+        assert (cfg.reward, cfg.reward_sigma2, cfg.learn.her.ratio) == ("exp", 0.2, 0.8)
         assert cfg.env.robot_frame_goal and cfg.env.robot_frame_scale == 0.5
         assert list(cfg.run_stages) == ["explore", "discover", "learn"]
     vae = compose_config("experiment=arm").goal_space.model
@@ -100,23 +100,28 @@ def test_the_arm_experiments_set_its_learning_settings_unless_overridden(compose
     assert compose_config("experiment=arm", "reward=mse").reward == "mse"
 
 
+def test_a_levers_key_on_the_command_line_turns_it_on_or_sets_it(compose_config):
+    her = compose_config("learn.her.ratio=0.5").learn.her  # off by default: on with its defaults
+    assert (her.ratio, her.strategy) == (0.5, "future")
+    arm = compose_config("experiment=arm", "learn.her.strategy=final").learn.her
+    assert (arm.ratio, arm.strategy) == (0.8, "final")  # arm_her.yaml's her: {} takes the key
+    assert compose_config("experiment=arm", "learn.her=null").learn.her is None
+    selection = compose_config("experiment=direct", "learn.selection.final_actor_steps={steps:20}")
+    assert dict(selection.learn.selection.final_actor_steps) == {"steps": 20, "validate_every": 250}
+
+
 def test_make_runs_experiment_sets_its_recipe_and_plain_td3_is_the_default(compose_config):
     recipe = compose_config("experiment=dots_distill")
     assert recipe.reward == "mse" and recipe.goal_space.model.latent_dim == 2
     learn = recipe.learn
-    assert (learn.her, learn.her_ratio, learn.loss_function, learn.env_steps) == (
-        True,
-        1.0,
-        "l1",
-        400_000,
-    )
+    assert (learn.her.ratio, learn.loss_function, learn.env_steps) == (1.0, "l1", 400_000)
     assert recipe.env.robot_frame_scale == 25 and recipe.env.waypoints.spacing == 20
     assert list(recipe.run_stages) == ["explore", "discover", "learn", "distill"]
-    overridden = compose_config("experiment=dots_distill", "learn.her_ratio=0.5")
-    assert overridden.learn.her_ratio == 0.5  # the command line wins
+    overridden = compose_config("experiment=dots_distill", "learn.her.ratio=0.5")
+    assert overridden.learn.her.ratio == 0.5  # the command line wins
     for overrides in ([], ["reward=exp"], ["reward=log"], ["goal_space=vqvae"]):
         paper = compose_config(*overrides)  # agrl/conf/learn/td3.yaml's TD3 settings
-        assert not paper.learn.her and paper.learn.loss_function == "l2"
+        assert paper.learn.her is None and paper.learn.loss_function == "l2"
         assert paper.env.robot_frame_scale == 100.0
         assert list(paper.run_stages) == ["explore", "discover", "learn"]
 

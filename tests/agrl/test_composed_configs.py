@@ -16,6 +16,7 @@ from hydra.core.override_parser.overrides_parser import OverridesParser
 from omegaconf import DictConfig, OmegaConf
 
 from agrl.cli import RECIPES_DIR
+from agrl.conf.schema import with_lever_defaults
 
 PINNED = Path(__file__).with_name("composed_configs.json")
 BASE = "agrl run"  # the file holds this run whole and every other as its differences
@@ -58,14 +59,14 @@ RUNS: dict[str, list[str]] = {  # name -> overrides of agrl's config
 
 
 def _flat(node: Any, prefix: str = "") -> dict[str, Any]:
-    """``{"learn.her": True, ...}``: every leaf of a resolved config under its dotted key."""
+    """``{"learn.her.ratio": 0.8, ...}``: every leaf of a resolved config under its dotted key."""
     if not isinstance(node, dict):
         return {prefix: node}
     return {k: v for key, value in node.items() for k, v in _flat(value, f"{prefix}{key}.").items()}
 
 
 def _settings(cfg: DictConfig) -> dict[str, Any]:
-    values = OmegaConf.to_container(cfg, resolve=False)
+    values = OmegaConf.to_container(with_lever_defaults(cfg), resolve=False)
     for key in (*VOLATILE, "hydra"):
         values.pop(key, None)
     resolved = OmegaConf.to_container(OmegaConf.create(values), resolve=True)

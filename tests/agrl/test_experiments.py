@@ -19,7 +19,10 @@ from agrl.modules import load_goal_model
     ("experiment", "expected"),
     [
         ("paper", {"reward": "mse", "learn.goals": "prior", "env.action": "dv"}),
-        ("original", {"reward": "exp", "learn.goals": "posterior", "learn.sigma2_decay": 0.85}),
+        (
+            "original",
+            {"reward": "exp", "learn.goals": "posterior", "learn.sigma2_decay.factor": 0.85},
+        ),
         ("paper_arm", {"env.name": "arm", "reward": "mse", "goal_space.model.latent_dim": 1}),
         ("original_arm", {"env.name": "arm", "reward": "distance", "learn.goals": "posterior"}),
     ],
@@ -32,7 +35,7 @@ def test_each_experiment_composes_to_its_settings(compose_config, experiment, ex
     for key, value in expected.items():
         assert OmegaConf.select(cfg, key) == value, key
     # Every experiment is the paper's plain TD3 from the fixed start, at the authors' budget.
-    assert (cfg.learn.her, cfg.learn.start, cfg.learn.loss_function) == (False, "fixed", "l2")
+    assert (cfg.learn.her, cfg.learn.start, cfg.learn.loss_function) == (None, "fixed", "l2")
     assert cfg.learn.env_steps == (4_800_000 if cfg.env.name == "diffdrive" else 1_600_000)
     assert cfg.env.robot_frame_goal is False and "distill" not in cfg.run_stages
 
@@ -54,7 +57,7 @@ def test_no_config_is_chosen_by_a_name_built_from_other_choices():
 def test_without_an_experiment_agrl_run_is_the_plain_td3_settings(compose_config):
     for overrides in ([], ["env=arm_capsule"], ["env=diffdrive_maze"]):
         cfg = compose_config(*overrides)
-        assert not cfg.learn.her and cfg.learn.loss_function == "l2", overrides
+        assert cfg.learn.her is None and cfg.learn.loss_function == "l2", overrides
         assert list(cfg.run_stages) == ["explore", "discover", "learn"]
     assert compose_config().goal_space.model.latent_dim == 2  # vae.yaml's, not the maze's 1
     assert compose_config("env=diffdrive_maze").goal_space.model.latent_dim == 2
@@ -75,7 +78,7 @@ def test_an_experiment_for_another_goal_space_is_refused(tmp_path, capsys):
 def test_the_direct_learning_runs_on_the_vqvae_goal_space(tmp_path, tiny):
     run_dir = tmp_path / "direct_vqvae"
     tiny = [o for o in tiny if not o.startswith("experiment=")]
-    final = ["learn.final_actor_steps=20", "learn.final_validate_every=10"]
+    final = ["learn.selection.final_actor_steps={steps:20,validate_every:10}"]
     assert main(["run", "experiment=direct_vqvae", f"run_dir={run_dir}", *tiny, *final]) == 0
     model = load_goal_model(run_dir / "goal_model.pt")
     assert model.code_dim == 10  # the policy sees the VQ-VAE's one-hot code
@@ -90,10 +93,10 @@ def test_smoke_after_an_experiment_cuts_every_budget_of_it(compose_config, exper
     cfg = compose_config(f"experiment=[{experiment},smoke]")
     smoke = OmegaConf.load(CONF_DIR / "experiment" / "smoke.yaml")
     budgets = ["explore.env_steps", "goal_space.train.epochs", "learn.env_steps"]
-    budgets += ["learn.final_actor_steps", "distill.iterations", "distill.steps_per_iteration"]
+    budgets += ["learn.selection.every", "learn.selection.final_actor_steps.steps"]
+    budgets += ["distill.iterations", "distill.steps_per_iteration"]
     for key in budgets:
         assert OmegaConf.select(cfg, key) == OmegaConf.select(smoke, key), key
-    assert cfg.learn.select_every  # which the final actor steps need
 
 
 def test_the_command_line_wins_over_an_experiment(compose_config):
@@ -103,7 +106,7 @@ def test_the_command_line_wins_over_an_experiment(compose_config):
 
 def test_the_original_experiment_runs_end_to_end(tmp_path, tiny):
     run_dir = tmp_path / "original"
-    budget = ["learn.sigma2_decay_episodes=16", "learn.buffer_size=2000", "learn.warmup_frames=640"]
+    budget = ["learn.sigma2_decay.episodes=16", "learn.buffer_size=2000", "learn.warmup_frames=640"]
     tiny = [o for o in tiny if not o.startswith("experiment=")]
     assert main(["run", "experiment=original", f"run_dir={run_dir}", *tiny, *budget]) == 0
     rows = read_csv(run_dir / "metrics.csv")

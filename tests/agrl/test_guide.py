@@ -3,6 +3,7 @@ import torch
 from tensordict.nn import TensorDictModule
 from torchrl.envs import InitTracker
 
+from agrl.conf.schema import rule_errors
 from agrl.factories import make_goal_env, make_planner
 from agrl.learn import run_learn
 from agrl.modules import CellArchive, GoalRelabeler, GuidedCollectionPolicy, load_goal_model
@@ -83,7 +84,7 @@ def test_learning_with_guided_episodes_runs(room_run, open_room, compose_config,
     shutil.copytree(room_run, run_dir)
     cfg = compose_config(
         *open_room,
-        "learn.guide_fraction=0.5",
+        "learn.guide={fraction:0.5}",
         "learn.env_steps=2880",
         "learn.eval_every=2880",
         "learn.updates_per_step=0.05",
@@ -94,22 +95,18 @@ def test_learning_with_guided_episodes_runs(room_run, open_room, compose_config,
 @pytest.mark.parametrize("fraction", [-0.1, 1.5])
 def test_a_guide_fraction_outside_0_1_is_refused(room_run, open_room, compose_config, fraction):
     cfg = compose_config(*open_room)
-    with pytest.raises(ValueError, match="learn.guide_fraction must be in"):
+    with pytest.raises(ValueError, match="fraction must be in"):
         _guided_env(room_run, cfg, fraction=fraction)
 
 
-def test_guiding_needs_the_envs_waypoint_settings(room_run, open_room, compose_config, tmp_path):
-    import shutil
-
-    run_dir = tmp_path / "run"
-    shutil.copytree(room_run, run_dir)
+def test_guiding_needs_the_envs_waypoint_settings(open_room, compose_config):
     from omegaconf import OmegaConf
 
     # The diffdrive schema always has env.waypoints: an env config without them, as a plain
     # config (an env of the user's own) can be.
-    cfg = OmegaConf.create(
-        OmegaConf.to_container(compose_config(*open_room, "learn.guide_fraction=0.5"))
-    )
-    del cfg.env["waypoints"]
-    with pytest.raises(ValueError, match="has no env.waypoints"):
-        run_learn(cfg, run_dir)
+    values = OmegaConf.to_container(compose_config(*open_room, "learn.guide={fraction:0.5}"))
+    del values["env"]["waypoints"]
+    assert rule_errors(values) == [
+        "learn.guide uses the archive graph of the env's waypoint settings, but env=diffdrive "
+        "has no env.waypoints"
+    ]

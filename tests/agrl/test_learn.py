@@ -7,6 +7,7 @@ import torch
 from tensordict.nn import TensorDictModule
 
 from agrl.artifacts import read_csv
+from agrl.conf.schema import config_errors
 from agrl.evaluate import Evaluator
 from agrl.learn import run_learn
 from agrl.modules import CellArchive, load_goal_model
@@ -50,7 +51,7 @@ def test_td3_learns_to_reach_goals_in_an_open_room(room_run, open_room, compose_
         assert (run_dir / figure).stat().st_size > 10_000
 
 
-GUIDED = ["learn.guide_fraction=0.5", "learn.warmup_frames=960"]  # guided before the checkpoint
+GUIDED = ["learn.guide={fraction:0.5}", "learn.warmup_frames=960"]  # guided before the checkpoint
 
 
 @pytest.mark.parametrize("guided", [[], GUIDED], ids=["plain", "guided"])
@@ -165,7 +166,7 @@ def test_learning_with_her_runs_and_checkpoints(room_run, open_room, compose_con
     run_dir = _copy(room_run, tmp_path)
     cfg = compose_config(
         *open_room,
-        "learn.her=true",
+        "learn.her={}",
         "learn.env_steps=2880",
         "learn.updates_per_step=0.05",
         "learn.eval_every=2880",
@@ -181,12 +182,10 @@ def test_learning_with_her_runs_and_checkpoints(room_run, open_room, compose_con
     assert not stored & {"truncated", "step_count", "next/truncated", "collector/traj_ids"}
 
 
-def test_her_with_a_buffer_that_would_wrap_is_refused(
-    room_run, open_room, compose_config, tmp_path
-):
-    cfg = compose_config(*open_room, "learn.her=true", "learn.buffer_size=1000")
-    with pytest.raises(ValueError, match="buffer_size >= learn.env_steps"):
-        run_learn(cfg, _copy(room_run, tmp_path))
+def test_her_with_a_buffer_that_would_wrap_is_refused(open_room, compose_config):
+    cfg = compose_config(*open_room, "learn.her={}", "learn.buffer_size=1000")
+    (error,) = config_errors(cfg)
+    assert "learn.her needs learn.buffer_size >= learn.env_steps (1000 < 400000)" in error
 
 
 def test_the_robot_frame_goal_is_scaled_by_the_env_config(room_run, open_room, compose_config):
@@ -292,7 +291,7 @@ def test_noiseless_robots_run_as_evaluation_does(
     cfg = compose_config(
         *open_room,
         "learn.start=archive",
-        "learn.noiseless_fraction=0.25",
+        "learn.noiseless={fraction:0.25}",
         "learn.warmup_frames=0",
         "learn.env_steps=1920",
     )
@@ -331,14 +330,14 @@ def test_the_greedy_term_on_the_noiseless_robots_latest_states(
     settings = [
         *open_room,
         "learn.start=archive",
-        "learn.noiseless_fraction=0.25",
+        "learn.noiseless={fraction:0.25}",
         "learn.warmup_frames=0",
         "learn.env_steps=1920",
         "learn.checkpoint_every=1920",
     ]
     plain = _copy(room_run, tmp_path / "plain")
     learn.run_learn(compose_config(*settings), plain)
-    visited = ["learn.greedy_actor_noiseless_weight=10", "learn.greedy_actor_noiseless_states=400"]
+    visited = ["learn.greedy={weight:0,noiseless:{weight:10,states:400}}"]
     cfg = compose_config(*settings, *visited)
     run_dir = _copy(room_run, tmp_path / "visited")
     learn.run_learn(cfg, run_dir)
@@ -361,12 +360,16 @@ def test_the_greedy_term_on_the_noiseless_robots_latest_states(
     state = torch.load(run_dir / "checkpoints" / "last" / "state.pt", weights_only=False)
     assert "visited_states" in state
 
-    cfg.learn.greedy_actor_noiseless_states = 100
-    with pytest.raises(ValueError, match="greedy_actor_noiseless_states=100 is less than"):
-        learn.run_learn(cfg, run_dir)
-    cfg.learn.noiseless_fraction = 0.0
-    with pytest.raises(ValueError, match="needs learn.noiseless_fraction > 0"):
-        learn.run_learn(cfg, run_dir)
+    cfg.learn.greedy.noiseless.states = 100
+    assert config_errors(cfg) == [
+        "learn.greedy.noiseless.states=100 is less than the 240 transitions the robots without "
+        "noise make per batch"
+    ]
+    cfg.learn.noiseless = None
+    (error,) = config_errors(cfg)
+    assert error.endswith(
+        "acts on the states of the robots without noise: it needs learn.noiseless"
+    )
 
 
 @pytest.mark.parametrize("goals", ["prior", "posterior"])
@@ -404,7 +407,7 @@ def test_the_exp_reward_anneals_and_sampled_rewards_follow(
     from agrl.factories import make_stage_goal_env
 
     # 32 robots x 30 steps: each batch is 32 episodes; halve sigma2 every 32 episodes.
-    overrides = ["reward=exp", "learn.sigma2_decay=0.5", "learn.sigma2_decay_episodes=32"]
+    overrides = ["reward=exp", "learn.sigma2_decay={factor:0.5,episodes:32}"]
     cfg = compose_config(*open_room, *overrides, "learn.env_steps=3840", "learn.eval_every=960")
     env = make_stage_goal_env(cfg, load_goal_model(room_run / "goal_model.pt"), 4, "learn")
     temperature = learn.make_sampled_rewards(cfg, env)
@@ -452,8 +455,9 @@ def test_geodesic_rewards_are_what_the_updates_learn_from(
 
     monkeypatch.setattr(TD3Update, "__call__", recording_update)
     run_dir = _copy(room_run, tmp_path)
-    settings = ["reward=distance", f"learn.geodesic={mode}", "learn.geodesic_scale=50"]
-    settings += [f"learn.heuristic_lambda={heuristic_lambda}"]
+    horizon = "null" if heuristic_lambda == 1 else heuristic_lambda
+    settings = ["reward=distance", f"learn.geodesic={{mode:{mode},scale:50}}"]
+    settings += [f"learn.geodesic.heuristic_lambda={horizon}"]
     settings += [f"learn.critic_geodesic={critic_geodesic}"]  # then read from its features
     cfg = compose_config(*open_room, *settings, "learn.env_steps=2880", "learn.gamma=0.9")
     run_learn(cfg, run_dir)
@@ -488,11 +492,8 @@ def test_the_critic_learns_from_the_geodesic_features_and_the_actor_acts_without
 
     monkeypatch.setattr(TD3Update, "__call__", recording_update)
     run_dir = _copy(room_run, tmp_path)
-    noiseless = ["learn.start=archive", "learn.noiseless_fraction=0.25", "learn.warmup_frames=0"]
-    noiseless += [
-        "learn.greedy_actor_noiseless_weight=10",
-        "learn.greedy_actor_noiseless_states=400",
-    ]
+    noiseless = ["learn.start=archive", "learn.noiseless={fraction:0.25}", "learn.warmup_frames=0"]
+    noiseless += ["learn.greedy={weight:0,noiseless:{weight:10,states:400}}"]
     settings = ["learn.critic_geodesic=true", "learn.env_steps=2880", *noiseless]
     cfg = compose_config(*open_room, *settings)
     result = run_learn(cfg, run_dir)
@@ -515,28 +516,36 @@ def test_the_critic_learns_from_the_geodesic_features_and_the_actor_acts_without
 
 @pytest.mark.parametrize(
     "settings",
-    [["learn.geodesic=none"], ["learn.geodesic=shaping", "learn.n_step=3"]],
+    [["learn.geodesic.mode=reward"], ["learn.n_step=3"]],
     ids=["no-potential", "n-step"],
 )
 def test_a_short_horizon_needs_the_one_step_geodesic_shaping(compose_config, settings):
-    from agrl.learn import td_discount
-
-    cfg = compose_config("experiment=original", "learn.heuristic_lambda=0.5", *settings)
-    with pytest.raises(ValueError, match="learn.heuristic_lambda=0.5 .* needs learn.geodesic"):
-        td_discount(cfg.learn)
+    short = "learn.geodesic={mode:shaping,heuristic_lambda:0.5}"
+    assert config_errors(compose_config("experiment=original", short)) == []
+    (error,) = config_errors(compose_config("experiment=original", short, *settings))
+    assert "learn.geodesic.heuristic_lambda=0.5 shortens" in error
+    assert "needs learn.geodesic.mode=shaping and learn.n_step=1" in error
 
 
 def test_geodesic_rewards_need_the_envs_archive_graph(compose_config):
-    from agrl.learn import make_geodesic
-
-    for setting in ("learn.geodesic=shaping", "learn.critic_geodesic=true"):
-        cfg = compose_config("experiment=arm", setting)
-        with pytest.raises(ValueError, match=f"(?i){setting}.* env=arm has no env.waypoints"):
-            make_geodesic(cfg, archive=None)
+    settings = (
+        "learn.geodesic={mode:shaping}",
+        "learn.critic_geodesic=true",
+        "learn.guide={fraction:0.5}",
+    )
+    for setting in settings:
+        (error,) = config_errors(compose_config("experiment=arm", setting))
+        name = setting.partition("=")[0]
+        assert error == (
+            f"{name} uses the archive graph of the env's waypoint settings, but env=arm has no "
+            "env.waypoints"
+        )
 
 
 @pytest.mark.parametrize(
-    "anneal", [[], ["reward=exp", "learn.sigma2_decay=0.5"]], ids=["her", "her-annealed"]
+    "anneal",
+    [[], ["reward=exp", "learn.sigma2_decay={factor:0.5,episodes:32}"]],
+    ids=["her", "her-annealed"],
 )
 def test_n_step_rewards_follow_the_relabelled_goal(
     room_run, open_room, compose_config, tmp_path, monkeypatch, anneal
@@ -556,9 +565,7 @@ def test_n_step_rewards_follow_the_relabelled_goal(
     monkeypatch.setattr(TD3Update, "__call__", recording_update)
     run_dir = _copy(room_run, tmp_path)
     settings = ["reward=distance", *anneal, "learn.n_step=4", "learn.gamma=0.9"]
-    cfg = compose_config(
-        *open_room, *settings, "learn.env_steps=2880", "learn.sigma2_decay_episodes=32"
-    )
+    cfg = compose_config(*open_room, *settings, "learn.env_steps=2880")
     result = run_learn(cfg, run_dir)
     assert result.env_steps == 2880
     batch = sampled[-1]
@@ -590,8 +597,9 @@ def test_geodesic_shaping_of_n_step_transitions_spans_their_steps(
 
     monkeypatch.setattr(TD3Update, "__call__", recording_update)
     run_dir = _copy(room_run, tmp_path)
-    settings = ["reward=distance", "learn.n_step=3", "learn.gamma=0.9", "learn.geodesic=shaping"]
-    cfg = compose_config(*open_room, *settings, "learn.env_steps=2880", "learn.geodesic_scale=50")
+    settings = ["reward=distance", "learn.n_step=3", "learn.gamma=0.9"]
+    settings += ["learn.geodesic={mode:shaping,scale:50}"]
+    cfg = compose_config(*open_room, *settings, "learn.env_steps=2880")
     run_learn(cfg, run_dir)
     batch = sampled[-1]
     planner = make_planner(cfg.env.waypoints, CellArchive.load(run_dir / "archive").goals)
@@ -673,7 +681,7 @@ def test_the_actor_best_on_the_validation_targets_is_the_one_reported_and_saved(
 
     plain = short_run
     run_dir = _copy(room_run, tmp_path / "selected")
-    cfg = compose_config(*open_room, *SHORT, "learn.select_every=960")
+    cfg = compose_config(*open_room, *SHORT, "learn.selection={every:960}")
     scalars = _Scalars()
     result = run_learn(cfg, run_dir, logger=scalars)
 
@@ -697,9 +705,9 @@ def test_the_actor_best_on_the_validation_targets_is_the_one_reported_and_saved(
     held_out = Evaluator(cfg, goal_model, waypoints=False).targets
     assert not torch.equal(selection.evaluator.targets, held_out)
 
-    cfg.learn.select_seed = cfg.learn.eval_seed
-    with pytest.raises(ValueError, match="select_seed=20240101 equals learn.eval_seed"):
-        learn.ActorSelection(cfg, goal_model, None)
+    cfg.learn.selection.seed = cfg.learn.eval_seed
+    (error,) = config_errors(cfg)
+    assert error.startswith("learn.selection.seed=20240101 equals learn.eval_seed")
 
 
 def test_final_actor_steps_on_the_final_critics_are_validated_for_the_selection(
@@ -711,9 +719,7 @@ def test_final_actor_steps_on_the_final_critics_are_validated_for_the_selection(
     cfg = compose_config(
         *open_room,
         *SHORT,
-        "learn.select_every=960",
-        "learn.final_actor_steps=30",
-        "learn.final_validate_every=10",
+        "learn.selection={every:960,final_actor_steps:{steps:30,validate_every:10}}",
     )
     scalars = _Scalars()
     result = run_learn(cfg, run_dir, logger=scalars)
@@ -735,10 +741,6 @@ def test_final_actor_steps_on_the_final_critics_are_validated_for_the_selection(
     assert Evaluator(cfg, goal_model, waypoints=False)(actor, 0)[0].success == result.success
     validated = learn.ActorSelection(cfg, goal_model, None).evaluator(actor, 0)[0]
     assert (validated.success, validated.final_distance_median) == (success[best], median[best])
-
-    cfg.learn.select_every = 0
-    with pytest.raises(ValueError, match="final_actor_steps=30 validates the actors"):
-        run_learn(cfg, run_dir)
 
 
 def test_the_averaged_actor_is_the_one_evaluated_and_saved_and_training_is_unchanged(
@@ -773,5 +775,5 @@ def test_the_averaged_actor_is_the_one_evaluated_and_saved_and_training_is_uncha
     cfg.learn.actor_lr_end = 1e-4
     assert learn.make_agent(cfg, env, goal_model).update._actor_lr_schedule.total_iters == steps
     cfg.learn.actor_lr_end = 1.0
-    with pytest.raises(ValueError, match="learn.actor_lr_end=1.0 anneals the actor's rate down"):
-        learn.make_agent(cfg, env, goal_model)
+    (error,) = config_errors(cfg)
+    assert error.startswith("learn.actor_lr_end=1.0 anneals the actor's rate down")

@@ -104,7 +104,7 @@ def test_resume_without_a_run_dir_continues_the_latest_run(tmp_path, monkeypatch
 @pytest.fixture
 def edit_source(monkeypatch):
     """``edit(name)`` makes the code fingerprint read the agrl source file ``name`` (e.g.
-    ``"learn.py"`` of ``agrl/``) with a line appended, as if it had been edited."""
+    ``"loop.py"`` of ``agrl/learn/``) with a line appended, as if it had been edited."""
     from agrl import fingerprint
 
     original = fingerprint.read_source
@@ -137,7 +137,7 @@ def test_edited_code_and_maps_invalidate_exactly_the_stages_that_depend_on_them(
     def changed() -> set[str]:
         return {name for name in STAGES if pipeline.key(name) != keys[name]}
 
-    edit_source("agrl", "learn.py")  # read by learning and distillation (which imports it)
+    edit_source("learn", "loop.py")  # read by learning and distillation (which imports it)
     assert changed() == {"learn", "distill"}
     edit_source("report", "cli.py")  # agrl.report: read by no stage
     assert changed() == set()

@@ -11,6 +11,7 @@ from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
 from agrl.cli import CONFIG_ERROR, RECIPES_DIR, main
+from agrl.conf.schema import with_lever_defaults
 from agrl.launchers import EXTRAS
 
 RECIPES = sorted(p.stem for p in RECIPES_DIR.glob("*.yaml"))
@@ -27,9 +28,12 @@ def test_the_dots_recipes_keep_the_settings_they_were_measured_with(recipe):
     agrl_conf = ["hydra.searchpath=[pkg://agrl.conf]"]
     with initialize_config_dir(str(RECIPES_DIR), version_base=None):
         for reward in ("mse", "log", "exp") if recipe == "rewards" else (None,):
-            cfg = compose(recipe, [*agrl_conf, *([f"reward={reward}"] if reward else [])])
+            overrides = [*agrl_conf, *([f"reward={reward}"] if reward else [])]
+            cfg = with_lever_defaults(compose(recipe, overrides))
             # no experiment: not experiment=dots_distill's settings
-            assert cfg.env.robot_frame_scale == 100.0 and cfg.learn.her_ratio == 0.8
+            assert cfg.env.robot_frame_scale == 100.0 and (
+                cfg.learn.her is None or cfg.learn.her.ratio == 0.8
+            )
             assert list(cfg.run_stages) == ["explore", "discover", "learn"]
             assert cfg.reward == (reward or ("exp" if recipe == "waypoints" else "mse"))
 

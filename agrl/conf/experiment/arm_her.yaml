@@ -11,8 +11,8 @@ defaults:
 
 reward_sigma2: 0.2             # the authors' code's temperature on the arm (rad)
 learn:
-  her: true                    # not the paper's: tuned here
+  her: {}                      # not the paper's: tuned here
   batch_size: 256              # the authors' code's (learn's default: 1024): the updates are
                                # most of the arm's training time, and a smaller batch is cheaper
-  select_every: 100000         # the actor that does best on validation targets is reported
-                               # (not in the paper)
+  selection:                   # the actor that does best on validation targets is reported
+    every: 100000              # (not in the paper)

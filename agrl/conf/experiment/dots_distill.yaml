@@ -2,8 +2,7 @@
 # The paper's mse reward on `dots` with the VAE, and the recipe that makes it reach the
 # held-out targets: hindsight relabelling of every goal with an L1 critic loss, a finer
 # robot-frame goal, then the waypoint agent distilled into a goal-only policy (agrl distill).
-# None of these settings is in the paper or the authors' code: all are tuned here (measured
-# in docs/experiments.md). `make run` runs it; without it, `agrl run` trains with the plain
+# None of these settings is in the paper or the authors' code: all are tuned here. `make run` runs it; without it, `agrl run` trains with the plain
 # settings of agrl/conf/learn/td3.yaml.
 #   agrl run experiment=dots_distill
 defaults:
@@ -17,8 +16,8 @@ learn:
   env_steps: 400000            # not the paper's: tuned here (the waypoint skill is there by then)
   eval_every: 100000
   checkpoint_every: 200000
-  her: true                    # not the paper's: hindsight relabelling of every sampled goal ...
-  her_ratio: 1.0
+  her:                         # not the paper's: hindsight relabelling of every sampled goal ...
+    ratio: 1.0
   loss_function: l1            # ... with an L1 critic loss: the mse reward's TD errors are
                                # heavy-tailed (far goals), and L2 lets them drown the near ones
 env:

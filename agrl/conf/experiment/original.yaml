@@ -13,5 +13,6 @@ defaults:
 reward_sigma2: 100.0
 learn:
   goals: posterior
-  sigma2_decay: 0.85
-  sigma2_decay_episodes: 4000
+  sigma2_decay:
+    factor: 0.85
+    episodes: 4000

@@ -17,10 +17,10 @@ env:
 learn:
   goals: prior                 # "we sample a new skill/goal z' ~ p(z)"
   start: fixed                 # the paper's text: plain TD3 from the start pose, no HER,
-  her: false                   # the L2 critic loss, no guided episodes, a constant reward
+  her: null                    # the L2 critic loss, no guided episodes, a constant reward
   loss_function: l2
-  guide_fraction: 0.0
-  sigma2_decay: 1.0
+  guide: null
+  sigma2_decay: null
   env_steps: 4800000           # the authors' dots budget: 24,000 episodes of 200 steps
   warmup_frames: 12000         # 60 episodes of uniform random actions
   updates_per_step: 0.1        # 20 gradient steps after every 200-step episode

@@ -27,10 +27,10 @@ goal_space:                    # the authors' code's VAE for the arm
 learn:
   goals: prior                 # the paper's text: z ~ p(z)
   start: fixed                 # the paper's text: plain TD3 from the start pose, no HER,
-  her: false                   # the L2 critic loss, no guided episodes, a constant reward
+  her: null                    # the L2 critic loss, no guided episodes, a constant reward
   loss_function: l2
-  guide_fraction: 0.0
-  sigma2_decay: 1.0
+  guide: null
+  sigma2_decay: null
   env_steps: 1600000           # the authors' budget: 8000 episodes of 200 steps
   warmup_frames: 12800         # one batch of 64 episodes of uniform random actions (the
                                # authors' scripts: 10-60 episodes)

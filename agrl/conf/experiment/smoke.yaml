@@ -21,9 +21,11 @@ learn:
   checkpoint_every: 640
   eval_targets: 8
   batch_size: 64
-  select_every: 640            # the selection and a few final actor steps run too, so that
-  final_actor_steps: 20        # experiment=[direct,smoke] stays a matter of seconds
-  final_validate_every: 10
+  selection:                   # the selection and a few final actor steps run too, so that
+    every: 640                 # experiment=[direct,smoke] stays a matter of seconds
+    final_actor_steps:
+      steps: 20
+      validate_every: 10
 distill:
   iterations: 1
   num_envs: 8
