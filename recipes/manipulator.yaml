@@ -11,8 +11,7 @@ recipe: manipulator
 threads: 1                     # one core per job: the jobs run side by side
 learn:
   env_steps: 1200000           # learn's main budget, not the other recipes' short one: the
-                               # comparison of policies that have learned (about 65 minutes
-                               # for the 15 jobs on 2 cores)
+                               # comparison of policies that have learned
 
 hydra:
   mode: MULTIRUN

@@ -1,6 +1,6 @@
 # @package _global_
 # The authors' recipe alone (experiment=original): the baseline of the direct_levers recipe,
-# 1.2M env steps (about 20 min on one thread).
+# 1.2M env steps.
 label: original
 learn:
   env_steps: 1203200

@@ -3,7 +3,7 @@
 defaults:
   - base_dagger  # the schema (agrl/conf/schema.py): types and choices checked
   - _self_
-iterations: 30                 # DAgger rounds: collect, label, train, evaluate (17-23 s each on dots)
+iterations: 30                 # DAgger rounds: collect, label, train, evaluate
 num_envs: 256                  # robots per round, one episode each toward goals from the prior
 beta_decay: 0.5                # round k acts as the teacher with probability beta_decay ** k
 steps_per_iteration: 3000      # Adam steps on all labels so far, per round
