@@ -79,7 +79,7 @@ def _value(value: Any) -> str:
         return str(value).lower()
     if isinstance(value, str):
         return value
-    return json.dumps(value).replace(",", ", ").replace(",  ", ", ")
+    return json.dumps(value)
 
 
 def _composed(overrides: list[str], node: str) -> Any:

@@ -53,6 +53,7 @@ from omegaconf.errors import (
 from agrl.distill import TEACHER_CHOICES
 from agrl.envs import ACTION_MODES
 from agrl.learn import START_CHOICES
+from agrl.learn.factories import noiseless_robots
 from agrl.loggers import BACKENDS
 from agrl.modules import GOAL_SAMPLERS
 from agrl.modules.explore.selectors import SELECTORS
@@ -903,7 +904,7 @@ def _check_lever(schema: type, value: Any, path: str, errors: list[str]) -> None
     for required in dataclasses.fields(schema):
         if required.default is MISSING and required.name not in value:
             kind = typing.get_type_hints(schema)[required.name]
-            expected = describe(kind, {k: v for k, v in required.metadata.items() if k != "help"})
+            expected = describe(kind, dict(required.metadata))
             errors.append(f"{path}.{required.name}: missing: expected {expected}")
     _check(schema, value, f"{path}.", errors)
 
@@ -968,7 +969,7 @@ def rule_errors(values: dict[str, Any]) -> list[str]:
             "targets would be the held-out ones"
         )
     noiseless = learn["noiseless"]
-    robots = 0 if noiseless is None else round(noiseless["fraction"] * learn["num_envs"])
+    robots = noiseless_robots(OmegaConf.create(values))
     if noiseless is not None and not robots:
         errors.append(
             f"learn.noiseless.fraction={noiseless['fraction']} of learn.num_envs="

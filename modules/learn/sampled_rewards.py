@@ -63,6 +63,7 @@ class SampledRewards:
 
     @property
     def anneals(self) -> bool:
+        """Whether the temperature changes over the run."""
         return self.decay != 1.0
 
     @property
